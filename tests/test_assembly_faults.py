@@ -23,6 +23,22 @@ def test_no_assembly_names_equations_and_unknowns(slider):
     assert "closure.y" in message and "theta3" in message
 
 
+def test_a_runaway_angle_does_not_shrink_its_residual(problems):
+    # issue 20: the RSSR with a coupler too short to reach (c = 7 mm) sent Newton's angles to
+    # 1e8 rad, where sum |dh/dU U| grew with them and the scaled residual of a 30 mm gap fell
+    # to 8e-9, within a factor 10 of "converged". An angle counts at most a full turn.
+    m = mechtol.load(problems / "rssr.toml")
+    c = m.compiled
+    X, q = c.parameter_vector(None), c.input_values
+    U = c.guess
+    far = U + 2 * math.pi * 1.0e7               # the same position, ten million turns on
+    near = np.array(c.linearization(X, U, q)[8]).ravel()
+    away = np.array(c.linearization(X, far, q)[8]).ravel()
+    assert np.all(away <= near + np.abs(np.array(c.linearization(X, U, q)[3])).sum(axis=1) * 2 * math.pi)
+    with pytest.raises(ConvergenceError, match="cannot close"):
+        mechtol.solve(m, parameters={"c": 7.0})
+
+
 def test_sweep_leaving_the_assembly_range(slider):
     # r3 = 25: the coupler can climb only |e - r2 sin(theta2)| <= 25, i.e. sin(theta2) >= -0.75;
     # going up from 60 deg the mechanism stops at 180 + asin(0.75) = 228.59 deg

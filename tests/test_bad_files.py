@@ -42,4 +42,9 @@ def test_debug_shows_the_traceback(capsys):
 
 
 def test_the_corpus_covers_every_fault():
-    assert len(FILES) >= 25
+    assert len(FILES) >= 48
+    # issue 20: every table the later rounds added has its faults here
+    expected = "\n".join(line for p in FILES for line in p.read_text().splitlines() if line.startswith("# expect:"))
+    for table in ("[clearances]", "[features]", "[design]", "[model_form]", "[outputs]", "not finite",
+                  "cannot close", "rotations"):
+        assert table in expected, table

@@ -8,7 +8,7 @@ import pytest
 
 import mechtol
 from mechtol.cli import main
-from mechtol.design import _NLP, design, with_nominals, write_nominals
+from mechtol.design import _NLP, DesignSpec, design, with_nominals, write_nominals
 from mechtol.errors import ProblemError
 
 
@@ -75,6 +75,8 @@ BASE = (__import__("pathlib").Path(__file__).resolve().parents[1] / "problems" /
 
 @pytest.mark.parametrize("table, message", [
     ('[design]\nvariables = { r1 = [3.0, 4.0] }', "must hold its nominal"),
+    ('[design]\nvariables = { r1 = [2.0, 3.0] }\npoint = "Q"', "'Q' must name a planar vector output"),
+    ('[design]\nvariables = { r1 = [2.0, 3.0] }\nover = "r2"', "must name an input that declares a sweep"),
     ('[design]\nvariables = { rx = [1.0, 4.0] }', "not a declared parameter"),
     ('[design]\nvariables = { r1 = [2.0] }', "write \\[lo, hi\\]"),
     ('[design]\nvariables = { r1 = [2.0, 3.0] }\nwithin = 0.1', "needs the positions"),
@@ -82,6 +84,14 @@ BASE = (__import__("pathlib").Path(__file__).resolve().parents[1] / "problems" /
     ('[design]\nvariables = { r1 = [2.0, 3.0] }\nshape = 1', "unknown key 'shape'"),
 ])
 def test_bad_design_tables(table, message):
-    # the file's own errors at loading, the ones that need the model at design()
-    with pytest.raises((ProblemError, mechtol.ArgumentError), match=message):
-        design(mechtol.loads(BASE + table), starts=1, samples=100)
+    # every fault of the table is found when the file loads (issue 20), before any solve
+    with pytest.raises(ProblemError, match=message):
+        mechtol.loads(BASE + table)
+
+
+def test_design_checks_a_spec_given_in_python():
+    model = mechtol.loads(BASE)
+    with pytest.raises(ProblemError, match="must name a planar vector output"):
+        design(model, DesignSpec({"r1": (2.0, 3.0)}, point="theta2"), starts=1, samples=100)
+    with pytest.raises(mechtol.ArgumentError, match="unknown design objective"):
+        design(model, DesignSpec({"r1": (2.0, 3.0)}, objective="least"), starts=1, samples=100)

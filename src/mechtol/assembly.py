@@ -142,6 +142,12 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
     return Solution(model, X, U, q, y, res, _declared_inputs(c, at))
 
 
+#: a scaled residual Newton cannot bring below this is a gap, not slow convergence
+OPEN_RESIDUAL = 1e-3
+CANNOT_CLOSE = (", or the dimensions: a residual that large is a gap the loops cannot close"
+                " (a link too short to reach)")
+
+
 def _from_guess(model: Model, U0, X, q):
     """Newton from the guesses, with a message that helps when it fails."""
     c = model.compiled
@@ -157,7 +163,8 @@ def _from_guess(model: Model, U0, X, q):
         message = (f"the nominal solve did not converge at {c.format_at(q)} from the guesses: "
                    f"{err}" + (f"; largest scaled residuals in {detail}" if worst else "")
                    + (f"; unknowns involved: {', '.join(involved)}" if involved else "")
-                   + ". Check the guesses in [unknowns] (they must be near an assembled position)")
+                   + ". Check the guesses in [unknowns] (they must be near an assembled position)"
+                   + (CANNOT_CLOSE if worst and worst[0][1] > OPEN_RESIDUAL else ""))
         raise ConvergenceError(message, worst) from None
     return U, res
 

@@ -135,7 +135,18 @@ def vector_terms(model, lookup, block_symbols, on_angle) -> dict:
             c = _clearance_sx(cl, lookup)
             if cl.model != "force":
                 continue
-            F = [parse(f, lookup, candidates=lookup.names) for f in cl.reaction]
+            try:
+                F = [parse(f, lookup, candidates=lookup.names) for f in cl.reaction]
+            except ProblemError as err:
+                if model.equations:
+                    raise
+                raise ProblemError(f"{err}; a force-closed joint (model = \"force\") bears along the force "
+                                   "through it, and this model has no [equations] that balance forces: write "
+                                   "the equilibrium in [equations] with the joint's force among the [unknowns], "
+                                   "or give the joint model = \"random\"") from None
+            if all(f.is_zero() for f in F):
+                raise ProblemError("reaction = [\"0\", \"0\"]: a force-closed joint needs a force through it "
+                                   "to take its contact direction from")
             # v = c F / |F|: the pin's centre lies along the force it exerts on the hole
             scale = casadi.fmax(c, 0.0) / casadi.sqrt(F[0] * F[0] + F[1] * F[1])
             terms[name] = (scale * F[0], scale * F[1])
@@ -173,6 +184,10 @@ def blocks(model, first: int, mean, tol, covariance, units) -> tuple[Block, ...]
                 for j in (h, p):
                     if units[j] == "deg":
                         raise ProblemError(f"'{names[j]}' is an angle (unit = \"deg\"), not a diameter")
+                for j, key in ((p, "pin"), (h, "hole")):
+                    if not mean[j] > 0:
+                        raise ProblemError(f"{key} = '{names[j]}': a diameter must be positive, "
+                                           f"its nominal is {mean[j]:.6g}")
                 mu = (mean[h] - mean[p]) / 2.0
                 var = (covariance[h, h] + covariance[p, p] - 2 * covariance[h, p]) / 4.0
                 c_max, size = (mean[h] + tol[h] - mean[p] + tol[p]) / 2.0, ("diameters", h, p)
@@ -183,6 +198,11 @@ def blocks(model, first: int, mean, tol, covariance, units) -> tuple[Block, ...]
                 mu, var, c_max, size = float(cl.radial), 0.0, float(cl.radial), ("constant", float(cl.radial))
             if mu < 0:
                 raise ProblemError(f"the mean clearance is negative ({mu:.4g}): the pin is larger than its hole")
+            if cl.pin is not None and c_max > mean[p] / 2.0:
+                unit = f" {model.length_unit}" if model.length_unit else ""
+                raise ProblemError(f"the clearance reaches {c_max:.6g}{unit}, more than the pin's radius "
+                                   f"({mean[p] / 2.0:.6g}{unit}): a hole over twice its pin is not a pin joint; "
+                                   f"check pin = '{cl.pin}' and hole = '{cl.hole}'")
             second = mu * mu + var        # E[c^2]
             share = 2.0 if cl.model == "random" else 4.0     # on the circle, or uniform in the disc
             out.append(Block(name, "contact" if cl.model == "random" else "disc", cols, float(max(c_max, 0.0)),

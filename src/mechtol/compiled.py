@@ -111,7 +111,14 @@ class CompiledModel:
         self._functions(B)
 
     def _values(self, params, inputs, unknowns, y_scale) -> None:
-        """The numbers of the declarations in internal units, and the parameters' statistics."""
+        """The numbers of the declarations in internal units, and the parameters' statistics.
+
+        Huge declared numbers (1e308) may overflow here to infinities: the analyses check their
+        results and refuse non-finite ones, naming them."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            self._numbers(params, inputs, unknowns, y_scale)
+
+    def _numbers(self, params, inputs, unknowns, y_scale) -> None:
         n_blk = self.X.shape[0] - len(params)         # the blocks' columns: lengths, nominal 0
         self.x_scale = np.array([unit_scale(p.unit) for p in params] + [1.0] * n_blk)
         self.q_scale = np.array([unit_scale(i.unit) for i in inputs])
@@ -159,9 +166,15 @@ class CompiledModel:
         xuq = ["X", "U", "q"]
         A = casadi.jacobian(self.h, X)
         Hq = casadi.jacobian(self.h, q)
-        #: size of the terms of each equation, sum_j |dh_i/dz_j z_j|: the yardstick of its residual
-        self.size = (casadi.mtimes(casadi.fabs(A), casadi.fabs(X)) + casadi.mtimes(casadi.fabs(B), casadi.fabs(U))
-                     + casadi.mtimes(casadi.fabs(Hq), casadi.fabs(q)))
+        #: size of the terms of each equation, sum_j |dh_i/dz_j z_j|: the yardstick of its residual.
+        #: An angle counts at most a full turn: a Newton run away to 1e8 rad has terms no larger
+        #: than at 2 pi, and must not shrink its residual against a yardstick that grew with it.
+        turn = [2.0 * math.pi if a else math.inf for a in self.angle_unknowns]
+        U_reach = casadi.fmin(casadi.fabs(U), casadi.DM(turn)) if U.shape[0] else U
+        q_turn = [2.0 * math.pi if i.unit == "deg" else math.inf for i in self.model.inputs.values()]
+        q_reach = casadi.fmin(casadi.fabs(q), casadi.DM(q_turn)) if q.shape[0] else q
+        self.size = (casadi.mtimes(casadi.fabs(A), casadi.fabs(X)) + casadi.mtimes(casadi.fabs(B), U_reach)
+                     + casadi.mtimes(casadi.fabs(Hq), q_reach))
         self.residual = casadi.Function("residual", [X, U, q], [self.h], xuq, ["h"])
         self.output = casadi.Function("output", [X, U, q], [self.y], xuq, ["y"])
         self.linearization = casadi.Function(
@@ -227,7 +240,8 @@ class CompiledModel:
             raise ProblemError(
                 f"the system is not square: {n_eq} equation{'s' * (n_eq != 1)} "
                 f"({', '.join(names.equations) or 'none'}) for {n_u} unknown{'s' * (n_u != 1)} "
-                f"({', '.join(names.unknowns) or 'none'}); a loop gives two equations (x and y)")
+                f"({', '.join(names.unknowns) or 'none'}); a planar loop gives two equations (x and y), a spatial "
+                f"one three (x, y, z), and three more (rx, ry, rz) with rotations = [...]")
         if n_u == 0:
             return
         involved = set(B.row())

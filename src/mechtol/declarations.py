@@ -250,10 +250,14 @@ class Feature:
     normal: str | float | None = None
 
 
+#: what mechtol design can lower (see :class:`DesignSpec`)
+DESIGN_OBJECTIVES = ("max_normal_error", "mean_normal_error", "allocation_cost")
+
+
 @dataclass(frozen=True)
 class DesignSpec:
     """What :func:`design` optimises (declared units): ``variables`` name -> (lo, hi); the
-    ``objective`` (one of :data:`OBJECTIVES`) of the point ``point`` over the input ``over``
+    ``objective`` (one of :data:`DESIGN_OBJECTIVES`) of the point ``point`` over the input ``over``
     (its declared sweep) at ``sigma_level``; the path constraint (``within`` of today's path at
     the input values ``at``); the toggle ``margin``."""
 

@@ -45,14 +45,14 @@ from .allocation import _ratios
 from .assembly import solve, sweep
 from .bands import check_band, error_band
 from .errors import ArgumentError, MechtolError, ProblemError, SolveError
-from .declarations import DesignSpec
+from .declarations import DESIGN_OBJECTIVES, DesignSpec
 from .model import Model
 
 __all__ = ["DesignSpec", "Design", "design", "with_nominals", "write_nominals", "OBJECTIVES"]
 
 logger = logging.getLogger(__name__)
 
-OBJECTIVES = ("max_normal_error", "mean_normal_error", "allocation_cost")
+OBJECTIVES = DESIGN_OBJECTIVES
 
 
 @dataclass(frozen=True)
@@ -122,18 +122,7 @@ def write_nominals(text: str, values: Mapping[str, float]) -> str:
 def _check(model: Model, spec: DesignSpec) -> tuple[str, tuple[str, ...]]:
     if spec.objective not in OBJECTIVES:
         raise ArgumentError(f"unknown design objective {spec.objective!r} (one of {', '.join(OBJECTIVES)})")
-    for name, (lo, hi) in spec.variables.items():
-        if name not in model.parameters:
-            raise ProblemError(f"design variable '{name}' is not a declared parameter", table="design")
-        if not lo < model.parameters[name].nominal < hi:
-            raise ProblemError(f"design variable '{name}': the bounds [{lo:g}, {hi:g}] must hold its nominal "
-                               f"{model.parameters[name].nominal:g}", table="design")
-        if model.parameters[name].unit == "deg":
-            raise ProblemError(f"design variable '{name}' is an angle: design moves lengths", table="design")
-    over = model.driving_input(spec.over, swept=True)
-    point = spec.point or next((o for o, out in model.outputs.items() if out.vector is not None), None)
-    if point is None or model.outputs[point].vector is None or model.outputs[point].spatial:
-        raise ProblemError("design needs a planar point (a vector output) whose path it keeps", table="design")
+    over, point = model.check_design(spec)
     return over, model.outputs[point].components
 
 

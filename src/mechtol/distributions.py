@@ -77,7 +77,7 @@ def resolve(distribution: str, tol=None, sigma=None, shift=None, tol_minus=None,
     ProblemError
         An unknown distribution, or values that contradict each other.
     """
-    if distribution not in DISTRIBUTIONS:
+    if not isinstance(distribution, str) or distribution not in DISTRIBUTIONS:
         raise ProblemError(f"unknown distribution {distribution!r} (one of: {', '.join(DISTRIBUTIONS)})",
                            hint=did_you_mean(str(distribution), DISTRIBUTIONS))
     shift = 0.0 if shift is None else checked_number(shift, "shift")

@@ -291,7 +291,12 @@ def _sensitivities(c, conds, lin: Linearization, q) -> list[Sensitivity]:
     for k in range(len(conds)):      # a sensitivity that is not finite is never shown as a number
         rows = np.all(np.isfinite(S[k]), axis=1) & np.all(np.isfinite(Sq[k]), axis=1)
         non_finite(c.output_names, np.where(rows, 0.0, np.nan), "the sensitivities of output", c.format_at(q[k]))
-    return [Sensitivity(c.output_names, c.parameter_names, c.unknown_names, S[k] * xs / ys, dU[k] * xs / us,
-                        tol, sig, float(conds[k]), Sq[k] * qs / ys, dUq[k] * qs / us, c.input_names, cov,
-                        c.blocks)
-            for k in range(len(conds))]
+    out = [Sensitivity(c.output_names, c.parameter_names, c.unknown_names, S[k] * xs / ys, dU[k] * xs / us,
+                       tol, sig, float(conds[k]), Sq[k] * qs / ys, dUq[k] * qs / us, c.input_names, cov,
+                       c.blocks)
+           for k in range(len(conds))]
+    for k, s in enumerate(out):      # nor a stack-up (a tolerance of 1e308 overflows one)
+        with np.errstate(over="ignore", invalid="ignore"):
+            stack = s.worst_case + np.diag(s.covariance)
+        non_finite(c.output_names, stack, "the worst case or the variance of output", c.format_at(q[k]))
+    return out

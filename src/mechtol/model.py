@@ -44,8 +44,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .compiled import CompiledModel
-from .declarations import (CLEARANCE_MODELS, COST_MODELS, FEATURE_KINDS, SPEC_KINDS, Clearance, Cost, Equation,
-                           Feature, Input, Loop, Output, Parameter, Spec, Unknown, unit_scale)
+from .declarations import (CLEARANCE_MODELS, COST_MODELS, DESIGN_OBJECTIVES, FEATURE_KINDS, SPEC_KINDS, Clearance,
+                           Cost, Equation, Feature, Input, Loop, Output, Parameter, Spec, Unknown, unit_scale)
 from .distributions import process_ratio, resolve
 from .errors import MechtolError, ProblemError, checked_number, did_you_mean, located
 from .expression import check_name
@@ -380,7 +380,7 @@ class Model:
             if parameter not in self.parameters:
                 raise ProblemError(f"'{parameter}' is not a declared parameter",
                                    hint=did_you_mean(str(parameter), self.parameters))
-            if model not in COST_MODELS:
+            if not isinstance(model, str) or model not in COST_MODELS:
                 raise ProblemError(f"unknown cost model {model!r} (one of: {', '.join(COST_MODELS)})",
                                    hint=did_you_mean(str(model), COST_MODELS))
             a = checked_number(a, "a")
@@ -411,6 +411,9 @@ class Model:
                                    hint=did_you_mean(str(kind), SPEC_KINDS))
             limit = checked_number(limit, "limit", positive=True)
             sigma_level = checked_number(sigma_level, "sigma_level", positive=True)
+            for key, value in (("point", point), ("output", output), ("over", over)):
+                if value is not None and not isinstance(value, str):
+                    raise ProblemError(f"{key} names an output or an input: a string, got {value!r}")
             if kind == "normal":
                 if point is None or output is not None:
                     raise ProblemError("a 'normal' spec names a point (a vector output): point = \"P\"")
@@ -430,6 +433,53 @@ class Model:
             sp = Spec(name, kind, limit, output, point, sigma_level, over)
         self.specs[name] = sp
         return sp
+
+    def check_design(self, spec) -> tuple[str, str]:
+        """Check a :class:`~mechtol.declarations.DesignSpec` against the declarations; returns the
+        input it sweeps and the point it keeps (planar vector output).
+
+        Raises
+        ------
+        ProblemError
+            A variable that is not a length parameter or whose bounds do not hold its nominal,
+            an unknown objective, point or input (the key named, in table [design]).
+        """
+        if spec.objective not in DESIGN_OBJECTIVES:
+            raise ProblemError(f"unknown design objective {spec.objective!r} (one of {', '.join(DESIGN_OBJECTIVES)})",
+                               table="design", key="objective", hint=did_you_mean(str(spec.objective),
+                                                                                   DESIGN_OBJECTIVES))
+        for name, (lo, hi) in spec.variables.items():
+            where = {"table": "design", "key": f"variables.{name}"}
+            if name not in self.parameters:
+                raise ProblemError(f"'{name}' is not a declared parameter", **where,
+                                   hint=did_you_mean(str(name), self.parameters))
+            nominal = self.parameters[name].nominal
+            if not lo < nominal < hi:
+                raise ProblemError(f"the bounds [{lo:g}, {hi:g}] must hold its nominal {nominal:g}", **where)
+            if self.parameters[name].unit == "deg":
+                raise ProblemError("an angle (unit = \"deg\"): design moves lengths", **where)
+        sweeps = [i.name for i in self.inputs.values() if i.sweep is not None]
+        over = spec.over
+        if over is None:
+            if len(sweeps) != 1:
+                raise ProblemError("name the input to sweep: over = \"...\" (" + (
+                    f"{len(sweeps)} inputs declare a sweep: {', '.join(sweeps)})" if sweeps
+                    else "no input declares a sweep)"), table="design", key="over")
+            over = sweeps[0]
+        elif not isinstance(over, str) or over not in sweeps:
+            raise ProblemError(f"over = {over!r} must name an input that declares a sweep"
+                               + (f" ({', '.join(sweeps)})" if sweeps else ""), table="design", key="over",
+                               hint=did_you_mean(str(over), sweeps))
+        planar = [o for o, out in self.outputs.items() if out.vector is not None and not out.spatial]
+        point = spec.point if spec.point is not None else (planar[0] if planar else None)
+        if point is None:
+            raise ProblemError("design needs a planar point (a vector output) whose path it keeps",
+                               table="design", key="point")
+        if not isinstance(point, str) or point not in planar:
+            raise ProblemError(f"point = {point!r} must name a planar vector output"
+                               + (f" ({', '.join(planar)})" if planar else " (the model declares none)"),
+                               table="design", key="point", hint=did_you_mean(str(point), planar))
+        return over, point
 
     def with_tolerances(self, tolerances: Mapping[str, float], *, name: str | None = None) -> Model:
         """A copy of this model with other tolerances (declared units; sigma = tol / the process

@@ -84,7 +84,8 @@ class Linearization(NamedTuple):
     def scaled_residual(self) -> np.ndarray:
         """|h_i| over the size of the terms of equation i."""
         h, size = self.h.ravel(), self.size.ravel()
-        return np.abs(h) / (size + 1e-300) if h.size else h
+        with np.errstate(invalid="ignore", over="ignore"):     # a NaN residual fails the test that follows
+            return np.abs(h) / (size + 1e-300) if h.size else h
 
 
 def linearize(c, X, U, q) -> Linearization:

@@ -170,9 +170,6 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
         _expression(value, "derived", name)
         model.derived(name, value)
 
-    if "design" in data:
-        model.design_spec = _design(_table(data, "design"))
-
     for name, value in _table(data, "model_form").items():
         if not (isinstance(value, list) and len(value) == 2):
             raise ProblemError("a model-form constant's bounds are [lo, hi]", table="model_form", key=name)
@@ -248,6 +245,11 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
                 raise ProblemError(f"missing '{key}'", table="specs", key=name)
         model.spec(name, e["type"], limit=e["limit"], output=e.get("output"), point=e.get("point"),
                    sigma_level=e.get("sigma_level", 3.0), over=e.get("over"))
+
+    if "design" in data:       # last: it names parameters, inputs and outputs
+        spec = _design(_table(data, "design"))
+        model.check_design(spec)
+        model.design_spec = spec
     return model
 
 
@@ -272,7 +274,7 @@ def _design(table: Mapping) -> DesignSpec:
         if not (isinstance(b, Sequence) and not isinstance(b, str) and len(b) == 2
                 and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in b)
                 and b[0] < b[1]):
-            raise ProblemError(f"variables.{name}: write [lo, hi], lo < hi", table="design", key=f"variables.{name}")
+            raise ProblemError(f"write [lo, hi], lo < hi, got {b!r}", table="design", key=f"variables.{name}")
         out[name] = (float(b[0]), float(b[1]))
     at = table.get("at", [])
     if not isinstance(at, Sequence) or isinstance(at, str) or not all(isinstance(v, (int, float)) for v in at):

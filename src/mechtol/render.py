@@ -35,6 +35,11 @@ def fmt(x, digits: int = 6) -> str:
     return f"{x:.{digits}g}"
 
 
+def pct(x, digits: int = 6) -> str:
+    """A fraction ``x`` as a percentage to ``digits`` significant digits; "-" if it does not exist."""
+    return fmt(None if x is None else 100 * x, digits)
+
+
 def table(headers: list[str], rows: list[list[str]]) -> str:
     """A plain text table, first column left-aligned, the others right-aligned."""
     widths = [max(len(str(r[k])) for r in [headers, *rows]) for k in range(len(headers))]
@@ -105,7 +110,7 @@ def sensitivity_text(model, record) -> str:
     contrib = record["contribution"]
     names = list(next(iter(contrib.values()), {}))
     if names:
-        rows = [[p] + [fmt(100 * contrib[o][p], 4) if contrib[o][p] is not None else "-"
+        rows = [[p] + [pct(contrib[o][p], 4)
                        for o in outputs] for p in names]
         lines += ["percent variance contribution", table(["parameter"] + outputs, rows)]
     else:
@@ -141,7 +146,7 @@ def comparison_text(model, record) -> str:
     e = record.get("ellipsoid")
     if e is not None:
         axes = "; ".join("(" + ", ".join(fmt(v, 4) for v in a) + ")" for a in e["axes"])
-        yields = ", ".join(f"{n}-sigma {fmt(100 * p, 5)} %" for n, p in e["yields"].items())
+        yields = ", ".join(f"{n}-sigma {pct(p, 5)} %" for n, p in e["yields"].items())
         lines += [f"trivariate normal model of {', '.join(e['outputs'])}: sigmas "
                   + ", ".join(fmt(v, 5) for v in e["sigmas"]) + f" along {axes}",
                   f"inside the ellipsoid (chi-square, 3 dof): {yields}", ""]
@@ -158,8 +163,8 @@ def comparison_text(model, record) -> str:
         lines += [table(["output", "mean", "std", "std 95 % CI", "RSS sigma", "skewness", "kurtosis"], rows)]
         for n, (frac, lo, hi) in mc["inside"].items():
             lines.append(f"inside the {n}-sigma contour of {', '.join(mc['ellipse_outputs'])}: "
-                         f"{fmt(100 * frac, 5)} % (95 % CI {fmt(100 * lo, 5)} - {fmt(100 * hi, 5)}), "
-                         f"expected {fmt(100 * mc['expected'][n], 5)} %")
+                         f"{pct(frac, 5)} % (95 % CI {pct(lo, 5)} - {pct(hi, 5)}), "
+                         f"expected {pct(mc['expected'][n], 5)} %")
         lines.append("")
     rejects = record.get("rejects")
     if rejects:
@@ -186,10 +191,10 @@ def comparison_text(model, record) -> str:
         rows = []
         for o, per in si.items():
             for src, v in per.items():
-                rows.append([o, src, fmt(100 * v["dlm"], 4), fmt(100 * v["first"], 4),
-                             f"{fmt(100 * v['first_ci'][0], 3)} - {fmt(100 * v['first_ci'][1], 3)}",
-                             fmt(100 * v["total"], 4),
-                             f"{fmt(100 * v['total_ci'][0], 3)} - {fmt(100 * v['total_ci'][1], 3)}"])
+                rows.append([o, src, pct(v["dlm"], 4), pct(v["first"], 4),
+                             f"{pct(v['first_ci'][0], 3)} - {pct(v['first_ci'][1], 3)}",
+                             pct(v["total"], 4),
+                             f"{pct(v['total_ci'][0], 3)} - {pct(v['total_ci'][1], 3)}"])
         dropped = f", {run['dropped']} rows dropped for failed solves" if run["dropped"] else ""
         lines += [f"Sobol indices through the nonlinear model (%; {run['samples']} rows, {run['evaluations']} solves"
                   f"{dropped}; {100 * run['confidence']:g} % bootstrap intervals)",
@@ -257,7 +262,7 @@ def allocation_text(model, record) -> str:
     for name, b in record["baselines"].items():
         label = {"scaled": "declared tolerances scaled", "equal_contribution": "equal contributions"}[name]
         if b["feasible"]:
-            lines.append(f"baseline, {label}: cost {fmt(b['cost'], 6)}, saving {fmt(100 * b['saving'], 3)} %")
+            lines.append(f"baseline, {label}: cost {fmt(b['cost'], 6)}, saving {pct(b['saving'], 3)} %")
         else:
             lines.append(f"baseline, {label}: {b['why']}")
     for name, v in record.get("verification", {}).items():
@@ -267,9 +272,9 @@ def allocation_text(model, record) -> str:
                          f"{'passed' if v['passed'] else 'FAILED'}")
         else:
             lo, hi = v["interval"]
-            lines.append(f"check {name}: Monte Carlo, {v['samples']} samples per position, worst {fmt(100 * v['inside'], 5)} % "
-                         f"within {fmt(v['limit'], 5)} (95 % CI {fmt(100 * lo, 5)} - {fmt(100 * hi, 5)}) against the target "
-                         f"{fmt(100 * v['target'], 5)} %: {'passed' if v['passed'] else 'FAILED'}")
+            lines.append(f"check {name}: Monte Carlo, {v['samples']} samples per position, worst {pct(v['inside'], 5)} % "
+                         f"within {fmt(v['limit'], 5)} (95 % CI {pct(lo, 5)} - {pct(hi, 5)}) against the target "
+                         f"{pct(v['target'], 5)} %: {'passed' if v['passed'] else 'FAILED'}")
     return "\n".join(lines)
 
 
@@ -355,7 +360,7 @@ def comparison_markdown(result: Comparison, *, figure: str | None = None, source
     lines += ["## Percent variance contribution", "", "| parameter | " + " | ".join(sens.output_names) + " |",
               "|---|" + "---|" * len(sens.output_names)]
     for j, name in enumerate(sens.sources):
-        lines.append(f"| {name} | " + " | ".join(fmt(100 * contrib[i, j], 4) for i in
+        lines.append(f"| {name} | " + " | ".join(pct(contrib[i, j], 4) for i in
                                                  range(len(sens.output_names))) + " |")
     lines.append("")
     if result.rejects:

@@ -16,7 +16,7 @@ import traceback
 import warnings
 
 from .. import __version__
-from ..errors import MechtolError, SolveError
+from ..errors import MechtolError, ProblemError, SolveError
 from . import allocate, analyze, design, report, reproduce, sensitivity, solve, sweep
 
 __all__ = ["main"]
@@ -74,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             traceback.print_exc()
         where = getattr(args, "problem", None)
+        if isinstance(err, ProblemError) and where and not err.source:   # found after loading
+            err.locate(source=str(where))
         message = f"{where}: {err}" if isinstance(err, SolveError) and where else str(err)
         print(f"mechtol: error: {message}", file=sys.stderr)
         return 2
