@@ -1,9 +1,11 @@
 """The command line, in-process (``main(argv)``), against the CLI contract."""
 
 import json
+import sys
 
 import pytest
 
+import mechtol
 from mechtol.cli import main
 from mechtol.render import fmt
 from mechtol.reproduce import thesis
@@ -113,6 +115,23 @@ def test_reproduce_appendix_a(capsys, tmp_path):
     readme = (folder / "README.md").read_text()
     assert "fig_a1.png" in readme and "-0.641" in readme
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_reproduce_records_its_platform(capsys, tmp_path):
+    # the versions are read back independently, from the imported modules themselves
+    import casadi
+    import matplotlib
+    import numpy
+    import scipy
+
+    code, _, err = run(capsys, "reproduce", "appendix-a", "--out", str(tmp_path))
+    assert code == 0 and "environment.json" in err
+    env = json.loads((tmp_path / "environment.json").read_text())
+    assert env["versions"] == {"mechtol": mechtol.__version__, "casadi": casadi.__version__,
+                               "numpy": numpy.__version__, "scipy": scipy.__version__,
+                               "matplotlib": matplotlib.__version__}
+    assert env["python"] == "%d.%d.%d" % sys.version_info[:3]
+    assert env["blas"]["numpy"] is None or env["blas"]["numpy"]["version"]
 
 
 def test_reproduce_unknown_target(capsys, tmp_path):

@@ -3,7 +3,9 @@
 Each target (:class:`~mechtol.reproduce.target.Target`) is a function that
 computes and returns numbers (importable, no files touched), with the figures
 and README it writes into ``DIR/TARGET/``: ``summary.json``, the figures as PNG,
-and a ``README.md`` setting the numbers beside the thesis' own.
+and a ``README.md`` setting the numbers beside the thesis' own. ``DIR/environment.json``
+records the platform of the last run (:mod:`mechtol.reproduce.environment`): the files are
+the same byte for byte on the same platform, and agree to the last digits elsewhere.
 
 >>> from mechtol.reproduce import TARGETS
 >>> "appendix-a" in TARGETS
@@ -17,7 +19,9 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import ArgumentError
+from ..files import write_json
 from . import chapter3, chapter4, chapter5, clearance, compliance, handout, sensitivity, spatial, studies, synthesis
+from .environment import environment
 from .target import Target, load_problem, problem_file
 
 __all__ = ["TARGETS", "Target", "run", "problem_file", "load_problem"]
@@ -31,7 +35,8 @@ TARGETS: dict[str, Target] = {t.name: t for t in (*chapter3.TARGETS, *chapter4.T
 
 
 def run(names: Iterable[str], out: str | Path = "results") -> list[Path]:
-    """Compute and write the named targets (``"all"`` for every one); return the files written."""
+    """Compute and write the named targets (``"all"`` for every one) and ``environment.json``
+    (the platform that computed them); return the files written."""
     names = list(names)
     if "all" in names:
         names = list(TARGETS)
@@ -44,4 +49,5 @@ def run(names: Iterable[str], out: str | Path = "results") -> list[Path]:
         target = TARGETS[name]
         logger.info("reproducing %s", name)
         written += target.write(target.compute(), Path(out) / name)
+    written.append(write_json(Path(out) / "environment.json", environment()))
     return written

@@ -1,0 +1,83 @@
+"""The arithmetic behind a reproduction: library versions and the CPU's kernels.
+
+``mechtol reproduce`` regenerates its files byte for byte on the same platform. Elsewhere
+the last digits may differ: OpenBLAS picks its kernels by CPU (AVX2, AVX-512, ...), and
+numpy dispatches its vector loops by CPU as well, so a dot product may sum in another
+order. Quantities that are exact to rounding then agree to ~1e-12; those that stop at a
+solver's tolerance (the FE equilibrium, an IPOPT optimum) to ~1e-7; and finite differences
+with steps near the rounding limit (Table 5.2's 0.001 um column) are noise by design.
+:func:`environment` records what produced a folder of results, so such a difference can
+be traced to the platform and not mistaken for a change of the code.
+
+>>> env = environment()
+>>> sorted(env["versions"]) == sorted(PACKAGES)
+True
+"""
+
+from __future__ import annotations
+
+import ctypes
+import platform
+import sys
+from importlib import metadata
+from pathlib import Path
+
+__all__ = ["environment", "PACKAGES"]
+
+#: the libraries whose arithmetic reaches the results
+PACKAGES = ("mechtol", "casadi", "numpy", "scipy", "matplotlib")
+
+
+def environment() -> dict:
+    """Python, the :data:`PACKAGES`' versions, the machine, numpy's CPU features and each
+    bundled OpenBLAS's build and the kernel it chose here (``None`` where not found)."""
+    return {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "system": platform.system(),
+        "versions": {name: _version(name) for name in PACKAGES},
+        "numpy_cpu_features": _numpy_features(),
+        "blas": {name: _blas(name) for name in ("numpy", "scipy")},
+    }
+
+
+def _version(name: str) -> str | None:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def _numpy_features() -> list[str]:
+    """The optional CPU features numpy dispatches to on this machine (as numpy.show_runtime)."""
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:          # numpy < 2
+        return []
+    found = getattr(umath, "__cpu_features__", {})
+    return [f for f in getattr(umath, "__cpu_dispatch__", []) if found.get(f)]
+
+
+def _blas(package: str) -> dict | None:
+    module = sys.modules.get(package) or __import__(package)
+    config = getattr(getattr(module, "__config__", None), "CONFIG", {})
+    blas = config.get("Build Dependencies", {}).get("blas")
+    if not blas:
+        return None
+    return {"name": blas.get("name"), "version": blas.get("version"), "kernel": _kernel(module)}
+
+
+def _kernel(module) -> str | None:
+    """The core OpenBLAS chose at run time (``openblas_get_corename``), from the wheel's library."""
+    libs = Path(module.__file__).resolve().parent.parent / f"{module.__name__}.libs"
+    for lib in sorted(libs.glob("*openblas*")):
+        try:
+            handle = ctypes.CDLL(str(lib))
+        except OSError:
+            continue
+        for symbol in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename"):
+            get = getattr(handle, symbol, None)
+            if get is not None:
+                get.restype = ctypes.c_char_p
+                return get().decode()
+    return None
