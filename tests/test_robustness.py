@@ -114,3 +114,30 @@ def test_a_long_monte_carlo_is_refused_unless_asked(problems, capfd, monkeypatch
 def test_the_time_left_reads_as_a_duration():
     assert _common._duration(3 * 86400) == "3.0 days"
     assert "minutes" in _common._duration(600)
+
+
+SINGULAR_AT_NOMINAL = """
+[problem]
+name = "dh/dU = 2x = 0 exactly at the nominal"
+
+[parameters]
+p = { nominal = 0.0, tol = 0.1 }
+
+[unknowns]
+x = { guess = 0 }
+
+[equations]
+c = "x**2 - p"
+
+[outputs]
+x = { expr = "x" }
+"""
+
+
+def test_a_batch_about_an_exact_toggle_is_a_singular_error():
+    # x**2 = p solved at p = 0 from x = 0: the residual is 0, dh/dU exactly 0; numpy's solve
+    # raised a raw LinAlgError from the batch's linear prediction
+    model = mechtol.loads(SINGULAR_AT_NOMINAL)
+    reference = mechtol.solve(model)
+    with pytest.raises(mechtol.SingularError, match="singular at the reference.*unknowns involved: x"):
+        mechtol.batch.solve_many(reference, np.zeros((1, 3)))
