@@ -288,15 +288,20 @@ def _sensitivities(c, conds, lin: Linearization, q) -> list[Sensitivity]:
     # to declared units: d(y/ys)/d(x/xs) = S * xs / ys
     xs, qs, us, ys = c.x_scale[None, :], c.q_scale[None, :], c.u_scale[:, None], c.y_scale[:, None]
     tol, sig, cov = c.tol / c.x_scale, c.sigma / c.x_scale, c.parameter_covariance / np.outer(c.x_scale, c.x_scale)
-    for k in range(len(conds)):      # a sensitivity that is not finite is never shown as a number
-        rows = np.all(np.isfinite(S[k]), axis=1) & np.all(np.isfinite(Sq[k]), axis=1)
-        non_finite(c.output_names, np.where(rows, 0.0, np.nan), "the sensitivities of output", c.format_at(q[k]))
-    out = [Sensitivity(c.output_names, c.parameter_names, c.unknown_names, S[k] * xs / ys, dU[k] * xs / us,
-                       tol, sig, float(conds[k]), Sq[k] * qs / ys, dUq[k] * qs / us, c.input_names, cov,
-                       c.blocks)
-           for k in range(len(conds))]
-    for k, s in enumerate(out):      # nor a stack-up (a tolerance of 1e308 overflows one)
-        with np.errstate(over="ignore", invalid="ignore"):
-            stack = s.worst_case + np.diag(s.covariance)
-        non_finite(c.output_names, stack, "the worst case or the variance of output", c.format_at(q[k]))
-    return out
+    # a sensitivity that is not finite is never shown as a number
+    rows = np.all(np.isfinite(S), axis=2) & np.all(np.isfinite(Sq), axis=2)          # (n, outputs)
+    for k in np.flatnonzero(~rows.all(axis=1)):
+        non_finite(c.output_names, np.where(rows[k], 0.0, np.nan), "the sensitivities of output", c.format_at(q[k]))
+    S_d = S * xs / ys
+    # nor a stack-up (a tolerance of 1e308 overflows one): Sensitivity.worst_case and the diagonal
+    # of its covariance, at every position at once
+    with np.errstate(over="ignore", invalid="ignore"):
+        stack = np.abs(S_d) @ tol + np.einsum("kij,jl,kil->ki", S_d, cov, S_d)
+        for b in c.blocks:
+            stack = stack + b.radius * np.hypot(S_d[..., b.columns[0]], S_d[..., b.columns[1]])
+    for k in np.flatnonzero(~np.all(np.isfinite(stack), axis=1)):
+        non_finite(c.output_names, stack[k], "the worst case or the variance of output", c.format_at(q[k]))
+    return [Sensitivity(c.output_names, c.parameter_names, c.unknown_names, S_d[k], dU[k] * xs / us,
+                        tol, sig, float(conds[k]), Sq[k] * qs / ys, dUq[k] * qs / us, c.input_names, cov,
+                        c.blocks)
+            for k in range(len(conds))]
