@@ -248,3 +248,14 @@ def test_no_module_outgrows_its_name():
     _, mods = _import_graph()
     sizes = {m: len(f.read_text().splitlines()) for m, f in mods.items()}
     assert max(sizes.values()) <= 620, sorted(sizes.items(), key=lambda kv: -kv[1])[:3]
+
+
+def test_importing_mechtol_leaves_matplotlib_alone():
+    # plots.py imports pyplot with the first figure: `import mechtol` neither pays its 0.3 s nor
+    # sets a notebook's backend to Agg; a command that draws nothing does not load it
+    import subprocess
+    import sys
+
+    code = "import sys, mechtol, mechtol.cli; print(sorted(m for m in sys.modules if m.startswith('matplotlib')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

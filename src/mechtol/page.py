@@ -45,7 +45,7 @@ img { max-width: 100%; } .note { color: #555; font-size: 0.9em; }
 def _png(fig) -> str:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plots.plt.close(fig)
+    plots.close(fig)
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 

@@ -5,14 +5,26 @@ Functions here draw; they never compute an analysis and never write files.
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
+__all__ = ["linkage", "loops", "point_errors", "projections", "band", "curves", "frame", "pareto", "histogram",
+           "close"]
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
-__all__ = ["linkage", "loops", "point_errors", "projections", "band", "curves", "frame", "pareto", "histogram"]
+def _pyplot():
+    """matplotlib.pyplot on the Agg backend, imported with the first figure: a command that draws
+    nothing does not pay its 0.3 s."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def close(fig) -> None:
+    """Release a figure drawn here (pyplot keeps every open figure)."""
+    _pyplot().close(fig)
 
 
 def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit=""):
@@ -31,7 +43,7 @@ def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit=
     paths : list of (label, xs, ys) or (label, xs, ys, style)
         Curves (a coupler curve); style a dict of matplotlib keyword arguments.
     """
-    fig, ax = plt.subplots(figsize=(7, 5.5))
+    fig, ax = _pyplot().subplots(figsize=(7, 5.5))
     for label, xs, ys, *style in paths:
         ax.plot(xs, ys, **{"ls": "-", "color": "0.6", "lw": 1.2, **(style[0] if style else {})}, label=label)
     for label, poly in bodies:
@@ -83,7 +95,7 @@ def point_errors(*, title: str, unit: str = "", names=("x", "y"), boxes=(), cont
         Monte Carlo deviations, shown as a density.
     extra_points : list of (label, (x, y), marker)
     """
-    fig, ax = plt.subplots(figsize=(7, 6))
+    fig, ax = _pyplot().subplots(figsize=(7, 6))
     if cloud is not None and len(cloud):
         hb = ax.hexbin(cloud[:, 0], cloud[:, 1], gridsize=70, cmap="Greys", mincnt=1, bins="log",
                        linewidths=0.0)
@@ -131,7 +143,7 @@ def projections(*, title: str, unit: str = "", names=("x", "y", "z"), boxes=(), 
     optimum : array (3,), optional
     extra_points : list of (label, (x, y, z), marker)
     """
-    fig, axes = plt.subplots(1, 3, figsize=(15, 5.2))
+    fig, axes = _pyplot().subplots(1, 3, figsize=(15, 5.2))
     suffix = f" ({unit})" if unit else ""
     for p, (ax, (i, j)) in enumerate(zip(axes, PROJECTIONS)):
         if cloud is not None and len(cloud):
@@ -157,7 +169,7 @@ def projections(*, title: str, unit: str = "", names=("x", "y", "z"), boxes=(), 
         ax.set_ylabel(f"Δ{names[j]}{suffix}")
     handles, labels = axes[0].get_legend_handles_labels()
     if cloud is not None and len(cloud):
-        handles.append(plt.Rectangle((0, 0), 1, 1, color="0.5"))
+        handles.append(_pyplot().Rectangle((0, 0), 1, 1, color="0.5"))
         labels.append(f"Monte Carlo ({len(cloud):,} samples, density)")
     fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False)
     fig.suptitle(title)
@@ -172,7 +184,7 @@ def band(values, error, *, title: str, input_label: str, unit: str = "", n: floa
     ``check`` is (values, errors, standard_errors, samples); ``more`` other curves,
     (label, values, errors, style) with style a dict of matplotlib keyword arguments.
     """
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = _pyplot().subplots(figsize=(8, 4.5))
     ax.plot(values, error, "-", color="tab:blue", lw=1.8, label=label or f"DLM, {n:g}σ maximum normal error")
     for name, x, y, style in more:
         ax.plot(x, y, label=name, **{"lw": 1.5, **style})
@@ -198,7 +210,7 @@ def curves(series, *, title: str, xlabel: str, ylabel: str, logy: bool = False, 
     ``series`` is a list of (label, x, y, style) with style a dict of matplotlib
     keyword arguments (``{"ls": "", "marker": "o"}`` for points).
     """
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig, ax = _pyplot().subplots(figsize=(7.5, 4.8))
     for label, x, y, style in series:
         ax.plot(x, y, label=label, **{"lw": 1.8, **style})
     if logy:
@@ -215,7 +227,7 @@ def curves(series, *, title: str, xlabel: str, ylabel: str, logy: bool = False, 
 
 def frame(initial, deformed, elements, *, title: str, unit: str = ""):
     """A beam FE model: elements undeformed (grey) and deformed (black), nodes as dots."""
-    fig, ax = plt.subplots(figsize=(7, 6.5))
+    fig, ax = _pyplot().subplots(figsize=(7, 6.5))
     for k, (xy, style) in enumerate(((initial, dict(color="0.65", lw=1.2, ls="--")),
                                      (deformed, dict(color="k", lw=1.6)))):
         for n, (a, b) in enumerate(elements):
@@ -238,7 +250,7 @@ def pareto(panels, *, title: str, top: int = 12):
     total indices (with their intervals as error bars). Sources are ordered by the last series
     (the total index), at most ``top`` of them.
     """
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 0.45 * top + 1.8), squeeze=False)
+    fig, axes = _pyplot().subplots(1, len(panels), figsize=(5.2 * len(panels), 0.45 * top + 1.8), squeeze=False)
     for ax, (output, sources, series) in zip(axes[0], panels):
         order = np.argsort(-np.nan_to_num(np.asarray(series[-1][1], dtype=float)))[:top][::-1]
         height = 0.8 / len(series)
@@ -268,7 +280,7 @@ def histogram(edges, counts, *, title: str, xlabel: str, lsl=None, usl=None, cur
     edges, counts = np.asarray(edges, dtype=float), np.asarray(counts, dtype=float)
     widths = np.diff(edges)
     density = counts / max(counts.sum(), 1) / widths
-    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    fig, ax = _pyplot().subplots(figsize=(7.5, 4.6))
     ax.bar(edges[:-1], density, width=widths, align="edge", color="0.8", edgecolor="0.6", lw=0.3,
            label=f"Monte Carlo ({int(counts.sum()):,} samples)")
     for label, x, pdf, style in curves:
@@ -292,7 +304,7 @@ def histogram(edges, counts, *, title: str, xlabel: str, lsl=None, usl=None, cur
 def loops(polylines, *, points=(), title: str = "", unit: str = "", labels=()):
     """A mechanism drawn as its vector loops: each loop's vectors end to end from the origin
     (``polylines``, (n + 1) x 2 arrays), joints as circles, and labelled ``points``."""
-    fig, ax = plt.subplots(figsize=(7, 5.5))
+    fig, ax = _pyplot().subplots(figsize=(7, 5.5))
     for k, pts in enumerate(polylines):
         colour = _SERIES[(k + 1) % len(_SERIES)]
         ax.plot(pts[:, 0], pts[:, 1], "-o", color=colour, lw=2.2, ms=5, mfc="w",
