@@ -9,7 +9,8 @@ solution (circle intersections) in numpy, the solve alone and the whole Monte Ca
 are checked to agree first. Whole processes against whole processes: ``mechtol analyze
 --method mc`` of 5 x 10^6 samples against a numpy script that draws its samples and solves them
 in closed form, and the ``mechtol sweep`` command's full cycle (100 positions x 100,000
-samples) against the closed form over the same cycle. The one-way clutch at the edge of its
+samples) against the closed form over the same cycle, and against itself without the pilot
+that times it (``--yes``). The one-way clutch at the edge of its
 assembly range (16 % cannot assemble) against the same clutch at its classic design (none
 fails). Then the DLM over 100 crank positions, 1,024 vertices, one IPOPT worst case, the
 peak memory of Monte Carlo runs of 10^6 and 10^8 samples (each in a fresh process; --quick:
@@ -239,8 +240,9 @@ def main(argv=None):
                     key=lambda s: np.abs(closed_form(cycle.X[:, None], q, s)[:, 0] - cycle.y[k, :2]).max())
             np.std(np.asarray(band.normal[k]) @ closed_form(Xc, q, s), ddof=1)
     t_cycle_cf, _ = best_of(cycle_closed_form, repeat=2)
-    t_sweep_cmd, _, _ = alternate([MECHTOL, "sweep", str(PROBLEM), "--samples", str(N), "--check-positions", "100",
-                                   "--json", "--quiet"], [sys.executable, "-c", "pass"], runs=2)
+    # the command times 10^7 samples by a pilot first; --yes skips it: the pilot must cost only its own time
+    sweep_cmd = [MECHTOL, "sweep", str(PROBLEM), "--samples", str(N), "--check-positions", "100", "--json", "--quiet"]
+    t_sweep_cmd, t_sweep_yes, r_pilot = alternate(sweep_cmd, [*sweep_cmd, "--yes"], runs=3)
 
     (t_edge, mc_edge), (t_classic, mc_classic) = clutch_rates()
 
@@ -285,6 +287,8 @@ def main(argv=None):
         ("full cycle, closed form in numpy", f"100 x {N:,}", t_cycle_cf, ""),
         ("full cycle, command: mechtol sweep --check-positions 100", f"100 x {N:,}", t_sweep_cmd,
          "target < 3 s"),
+        ("  the same with --yes (no pilot)", f"100 x {N:,}", t_sweep_yes,
+         f"with its pilot {r_pilot:.2f}x this"),
         ("clutch, 16 % cannot assemble", "200,000 samples", t_edge,
          f"{edge_rate:,.0f} samples/s, every one classified ({mc_edge.failed['no_assembly']:,} no_assembly)"),
         ("clutch, classic design: none fails", "200,000 samples", t_classic,

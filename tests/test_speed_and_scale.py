@@ -109,3 +109,12 @@ def test_analyze_accepts_the_backend_options(capsys, problems):
     code = main(["analyze", str(problems / "linear_stack.toml"), "--method", "mc", "--samples", "5000",
                  "--backend", "local", "--json"])
     assert code == 0 and json.loads(capsys.readouterr().out)["mc"]["samples"] == 5000
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="glibc's mallopt")
+def test_the_command_keeps_freed_memory_in_its_heap():
+    # the pad that spares a Monte Carlo after its pilot ~700,000 page faults (benchmarks/run.py
+    # times the sweep command with and without the pilot); glibc accepts the request
+    from mechtol import cli
+
+    assert cli._keep_freed_memory() is True

@@ -9,6 +9,7 @@ print one line ``mechtol: error: ...`` on stderr and exit with status 2;
 from __future__ import annotations
 
 import argparse
+import ctypes
 import logging
 import os
 import sys
@@ -50,9 +51,32 @@ def _global_flags(parser, default):
                         help="no warnings or progress on stderr")
 
 
+#: glibc's mallopt(M_TOP_PAD): heap kept above what is in use when it grows or shrinks
+_M_TOP_PAD = -2
+#: Monte Carlo frees and allocates arrays of a few MiB for every block. glibc gives such memory
+#: back to the system and faults it in again on the next block once a smaller allocation has set
+#: its thresholds (the pilot of a long run does): some 700,000 page faults and 2 s of system time
+#: in a sweep's check of 10^7 samples. A pad keeps it in the heap; untouched pad costs nothing.
+TOP_PAD = 256 << 20
+
+
+def _keep_freed_memory() -> bool:
+    """Ask glibc to keep :data:`TOP_PAD` bytes of heap (this process is mechtol's own); elsewhere
+    nothing. True if it took."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):      # not glibc
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return mallopt(_M_TOP_PAD, TOP_PAD) == 1
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal error)."""
     parser = _parser()
+    _keep_freed_memory()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.ERROR if args.quiet else logging.WARNING,
                         format="mechtol: %(levelname)s: %(message)s", stream=sys.stderr)
