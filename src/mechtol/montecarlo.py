@@ -470,7 +470,8 @@ def _block(ref, plan: _Plan, result, X) -> _Stats:
     mean = y.mean(axis=0) if k else np.zeros(len(plan.nominal))
     d = y - mean
     M2 = d.T @ d
-    M3, M4 = (d**3).sum(axis=0), (d**4).sum(axis=0)
+    d2 = d * d                       # products, not d**3 and d**4: numpy's pow is 2x slower
+    M3, M4 = (d2 * d).sum(axis=0), (d2 * d2).sum(axis=0)
     inverse = plan.inverse
     inside = np.zeros(len(plan.levels), dtype=np.int64)
     if inverse is not None and k:
