@@ -230,3 +230,49 @@ def test_every_command_prints_the_numbers_of_its_record(capsys, problems, argv, 
     code, text, err = run(capsys, argv[0], problem, *argv[1:])
     assert code == 0, err
     assert pick(json.loads(out)) in text and text.startswith("Four-bar")
+
+
+# hostile arguments, tried as a user would (each was an internal error or a silent choice)
+
+def test_a_negative_seed_is_a_usage_error(capsys, problems):
+    with pytest.raises(SystemExit) as exit_:
+        main(["analyze", str(problems / "fourbar_fig41.toml"), "--seed", "-1"])
+    assert exit_.value.code == 2 and "a seed is 0 or more, got -1" in capsys.readouterr().err
+
+
+def test_the_api_refuses_a_negative_seed_in_its_own_words(problems):
+    solution = mechtol.solve(mechtol.load(problems / "fourbar_fig41.toml"))
+    with pytest.raises(mechtol.ArgumentError, match="a seed is an integer 0 or more"):
+        mechtol.monte_carlo(solution, samples=100, seed=-1)
+
+
+def test_an_input_given_twice_is_refused(capsys, problems):
+    code, _, err = run(capsys, "solve", str(problems / "fourbar_fig41.toml"), "--at", "theta6=120",
+                       "--at", "theta6=130")
+    assert code == 2 and "--at theta6 is given twice (120 and 130)" in err
+
+
+def test_a_problem_with_nothing_to_compute(capsys, tmp_path):
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
+    for command in ("solve", "sensitivity", "analyze"):
+        code, _, err = run(capsys, command, str(empty))
+        assert code == 2 and "declares no [outputs] and no [unknowns]" in err, err
+
+
+def test_a_problem_without_outputs_solves_but_is_not_analysed(capsys, tmp_path):
+    path = tmp_path / "no_outputs.toml"
+    path.write_text('[parameters]\np = { nominal = 4.0, tol = 0.1 }\n[unknowns]\nx = 1.0\n'
+                    '[equations]\nc = "x**2 - p"\n')
+    code, out, _ = run(capsys, "solve", str(path))
+    assert code == 0 and "x" in out
+    code, _, err = run(capsys, "sensitivity", str(path))
+    assert code == 2 and "no [outputs]: there is nothing to analyse (mechtol solve shows the unknowns)" in err
+
+
+def test_an_output_that_cannot_be_written_is_a_clear_error(capsys, tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    code, _, err = run(capsys, "reproduce", "appendix-a", "--out", str(blocker / "results"))
+    assert code == 2 and err.startswith("mechtol: error: cannot write ") and "internal error" not in err
+    assert not list(tmp_path.rglob("*.tmp"))

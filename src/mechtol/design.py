@@ -47,6 +47,7 @@ from .bands import check_band, error_band
 from .errors import ArgumentError, MechtolError, ProblemError, SolveError
 from .declarations import DESIGN_OBJECTIVES, DesignSpec
 from .model import Model
+from .sampling import seed_sequence
 
 __all__ = ["DesignSpec", "Design", "design", "with_nominals", "write_nominals", "OBJECTIVES"]
 
@@ -263,7 +264,7 @@ def design(model: Model, spec: DesignSpec | None = None, *, starts: int = 4, see
     tol_bounds = [(model.costs[n].t_min, model.costs[n].t_max) for n in nlp.tol_names]
     lbx, ubx = nlp.bounds(spec, tol_bounds)
     names = list(spec.variables)
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    rng = np.random.default_rng(seed_sequence(seed))
     points = [np.array([model.parameters[n].nominal for n in names])]
     for _ in range(max(starts - 1, 0)):
         lo, hi = np.array([b[0] for b in spec.variables.values()]), np.array([b[1] for b in spec.variables.values()])

@@ -35,6 +35,7 @@ __all__ = [
     "SolveError",
     "NonFiniteError",
     "ResourceError",
+    "OutputError",
     "ConvergenceError",
     "AssemblyError",
     "SingularError",
@@ -123,6 +124,11 @@ class NonFiniteError(SolveError):
 class ResourceError(MechtolError):
     """A run that would not fit in memory, or would take far longer than asked: refused with the
     estimate, before it starts."""
+
+
+class OutputError(MechtolError, OSError):
+    """A result file could not be written (the folder cannot be made, no permission, disk full):
+    the path and the system's reason. Nothing half-written is left behind."""
 
 
 class ConvergenceError(SolveError):

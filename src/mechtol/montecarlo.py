@@ -39,7 +39,7 @@ from .assembly import Solution, Sweep, solution_of
 from .batch import Reference, solve_stacked
 from .dlm import sensitivity
 from .distributions import to_parameters, wilson
-from .sampling import check_design, standard_normals
+from .sampling import check_design, seed_sequence, standard_normals
 from .tables import html_table
 from .ellipse import contour_yield
 from .errors import ArgumentError
@@ -62,7 +62,7 @@ def _check_samples(samples):
 
 def _blocks(samples: int, seed) -> list:
     """The spawned seed of each block of :data:`BLOCK` samples."""
-    return np.random.SeedSequence(seed).spawn(-(-samples // BLOCK))
+    return seed_sequence(seed).spawn(-(-samples // BLOCK))
 
 
 def _sample_block(model, seq, n: int, design: str = "random") -> np.ndarray:

@@ -47,6 +47,7 @@ from .model import Model
 from .moments import second_order
 from .montecarlo import monte_carlo
 from .newton import newton
+from .sampling import seed_sequence
 
 __all__ = ["interference", "Exceedance", "probability_below", "MostProbablePoint", "form",
            "ImportanceSample", "importance_sampling", "Rejects", "rejects"]
@@ -242,7 +243,7 @@ def importance_sampling(solution: Solution | Model, event: Callable[[np.ndarray]
     clearances.refuse(c, "importance sampling")
     n = int(np.count_nonzero(c.toleranced))
     mean = np.zeros(n) if shift is None else np.asarray(shift, dtype=float)
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    rng = np.random.default_rng(seed_sequence(seed))
     u = mean[:, None] + scale * rng.standard_normal((n, samples))
     logw = (-0.5 * np.sum(u * u, axis=0) + 0.5 * np.sum(((u - mean[:, None]) / scale) ** 2, axis=0)
             + n * np.log(scale))

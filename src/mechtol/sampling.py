@@ -26,11 +26,25 @@ from scipy import special
 
 from .errors import ArgumentError
 
-__all__ = ["DESIGNS", "standard_normals", "check_design"]
+__all__ = ["DESIGNS", "standard_normals", "check_design", "seed_sequence"]
 
 #: the sampling designs a Monte Carlo may use
 DESIGNS = ("random", "lhs", "qmc")
 _EPS = 2.0**-53
+
+
+def seed_sequence(seed) -> np.random.SeedSequence:
+    """``numpy.random.SeedSequence(seed)``: every seeded draw of mechtol starts here.
+
+    >>> seed_sequence(-1)
+    Traceback (most recent call last):
+    ...
+    mechtol.errors.ArgumentError: seed -1: a seed is an integer 0 or more (or a sequence of them)
+    """
+    try:
+        return np.random.SeedSequence(seed)
+    except (TypeError, ValueError):
+        raise ArgumentError(f"seed {seed!r}: a seed is an integer 0 or more (or a sequence of them)") from None
 
 
 def check_design(design: str) -> str:

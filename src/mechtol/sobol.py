@@ -40,6 +40,7 @@ from .dlm import sensitivity
 from .distributions import to_parameters
 from .errors import ArgumentError, MechtolError
 from .model import Model
+from .sampling import seed_sequence
 
 __all__ = ["SobolIndices", "sobol", "DISAGREEMENT"]
 
@@ -150,7 +151,7 @@ def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, out
     outputs = tuple(outputs) if outputs is not None else c.output_names
     idx = [c.index("outputs", o) for o in outputs]
     d, k, n = c.draws, len(groups), int(samples)
-    engine = stats.qmc.Sobol(2 * d, scramble=True, rng=np.random.default_rng(np.random.SeedSequence(seed)))
+    engine = stats.qmc.Sobol(2 * d, scramble=True, rng=np.random.default_rng(seed_sequence(seed)))
     AB = special.ndtri(np.clip(engine.random(n).T, 2.0**-53, 1 - 2.0**-53))
     A, B = AB[:d], AB[d:]
     pages = [A, B]
@@ -176,7 +177,7 @@ def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, out
     first, total = indices(slice(None))
     boot = stats.bootstrap((np.arange(m),), lambda r: np.concatenate([a.ravel() for a in indices(r)]),
                            n_resamples=resamples, confidence_level=confidence, method="percentile",
-                           vectorized=False, rng=np.random.default_rng(np.random.SeedSequence((seed, 1))))
+                           vectorized=False, rng=np.random.default_rng(seed_sequence((seed, 1))))
     lo, hi = (v.reshape(2, len(idx), k) for v in (boot.confidence_interval.low, boot.confidence_interval.high))
     dlm = _dlm_shares(sensitivity(ref), c, groups, idx)
     failed = {kind: int(v) for kind, v in result.failed().items()}

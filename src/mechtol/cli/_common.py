@@ -35,6 +35,17 @@ def positive_int(text: str) -> int:
     return value
 
 
+def seed(text: str) -> int:
+    """argparse type: a seed, an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"a seed is 0 or more, got {value}")
+    return value
+
+
 def parse_at(items: list[str]) -> dict[str, float]:
     """``["theta6=120"]`` -> ``{"theta6": 120.0}``."""
     values = {}
@@ -49,13 +60,20 @@ def parse_at(items: list[str]) -> dict[str, float]:
             raise ArgumentError(f"--at {item!r}: {value!r} is not a number") from None
         if not math.isfinite(number):
             raise ArgumentError(f"--at {item!r}: the value must be finite")
+        if name in values:
+            raise ArgumentError(f"--at {name} is given twice ({values[name]:g} and {number:g}): give each input once")
         values[name] = number
     return values
 
 
-def load_problem(args):
-    """Load the problem and check the --at names against its inputs."""
+def load_problem(args, *, outputs: bool = True):
+    """Load the problem and check the --at names against its inputs; unless ``outputs`` is False
+    (``mechtol solve``, which shows the unknowns too), the problem must declare an output."""
     model = load(args.problem)
+    if not model.outputs and (outputs or not model.unknowns):
+        raise ProblemError("the problem declares no [outputs]" + (" and no [unknowns]: there is nothing to compute"
+                           if not model.unknowns else ": there is nothing to analyse (mechtol solve shows the unknowns)"),
+                           source=model.source)
     at = parse_at(args.at)
     try:
         model.compiled.input_vector(at)

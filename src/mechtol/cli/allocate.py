@@ -6,7 +6,7 @@ from ..allocation import allocate, verify
 from ..errors import ArgumentError
 from ..records import allocation_record
 from ..render import allocation_text
-from ._common import emit, load_problem, positive_int
+from ._common import emit, load_problem, positive_int, seed
 
 
 def add_parser(sub):
@@ -25,7 +25,7 @@ def add_parser(sub):
     p.add_argument("--verify", action="store_true", help="check the allocation through the nonlinear equations")
     p.add_argument("--samples", type=positive_int, default=20_000, metavar="N",
                    help="Monte Carlo samples per checked position (default 20000)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout and nothing else")
     p.set_defaults(run=run, at=[])
 

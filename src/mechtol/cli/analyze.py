@@ -7,7 +7,7 @@ from ..records import comparison_record
 from ..render import comparison_text
 from ..assembly import solve
 from ._common import (add_backend_arguments, add_problem_arguments, budget, emit, load_problem, positive_int,
-                      progress_bar)
+                      progress_bar, seed)
 
 
 def add_parser(sub):
@@ -28,7 +28,7 @@ def add_parser(sub):
                    help="rows of the Sobol estimate, a power of two (default 4096)")
     p.add_argument("--samples", type=positive_int, default=100_000, metavar="N",
                    help="Monte Carlo samples (default 100000)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
     add_backend_arguments(p)
     p.set_defaults(run=run)
 

@@ -9,7 +9,7 @@ from ..design import design, write_nominals
 from ..files import write_text
 from ..records import design_record
 from ..render import design_text
-from ._common import emit, load_problem, positive_int
+from ._common import emit, load_problem, positive_int, seed
 
 
 def add_parser(sub):
@@ -27,7 +27,7 @@ def add_parser(sub):
                    help="IPOPT starts: today's design and K-1 seeded points of the box (default 4)")
     p.add_argument("--samples", type=positive_int, default=20_000, metavar="N",
                    help="Monte Carlo samples per checked position of the new design's band (default 20000)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the starts and the check (default 0)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="seed of the starts and the check (default 0)")
     p.add_argument("--write", metavar="FILE.toml", help="also write the problem file with the new nominal values")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout and nothing else")
     p.set_defaults(run=run, at=[])

@@ -18,7 +18,7 @@ from ..files import save_figure, write_json, write_text
 from ..records import comparison_record
 from ..render import comparison_figure, comparison_markdown, histogram_figure, pareto_figure
 from ..sampling import DESIGNS
-from ._common import AT_HELP, load_problem, positive_int
+from ._common import AT_HELP, load_problem, positive_int, seed
 
 
 def add_parser(sub):
@@ -31,7 +31,7 @@ def add_parser(sub):
     p.add_argument("--at", action="append", default=[], metavar="NAME=VALUE", help=AT_HELP)
     p.add_argument("--out", required=True, metavar="DIR", help="folder to write into")
     p.add_argument("--samples", type=positive_int, default=100_000, metavar="N", help="Monte Carlo samples")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed")
     p.add_argument("--sampling", choices=DESIGNS, default="random",
                    help="how Monte Carlo draws: random (default), lhs or qmc")
     p.add_argument("--sobol", action="store_true",

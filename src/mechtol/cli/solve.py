@@ -17,7 +17,7 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    model, at = load_problem(args)
+    model, at = load_problem(args, outputs=False)
     sol = solve(model, at)
     record = solution_record(sol)
     return emit(args, model, record, solution_text)

@@ -12,7 +12,7 @@ from ..files import save_figure
 from ..records import band_record
 from ..render import band_figure, band_text
 from ._common import (add_backend_arguments, add_problem_arguments, budget, emit, load_problem, positive_int,
-                      progress_bar)
+                      progress_bar, seed)
 
 
 def add_parser(sub):
@@ -28,7 +28,7 @@ def add_parser(sub):
                    help="Monte Carlo samples per checked position (no check without it)")
     p.add_argument("--check-positions", type=positive_int, default=10, metavar="K",
                    help="how many evenly spread positions Monte Carlo checks (default 10)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
     p.add_argument("--plot", metavar="FILE.png", help="also draw the band into this PNG file")
     add_backend_arguments(p)
     p.set_defaults(run=run)
