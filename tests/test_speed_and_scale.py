@@ -118,3 +118,16 @@ def test_the_command_keeps_freed_memory_in_its_heap():
     from mechtol import cli
 
     assert cli._keep_freed_memory() is True
+
+
+def test_an_unreachable_scheduler_is_an_error_before_any_work(capsys, problems, monkeypatch):
+    # it was an internal error (OSError), and with --method all a skipped method after the rest
+    pytest.importorskip("dask.distributed")
+    from mechtol import dask_backend
+    from mechtol.cli import main
+
+    monkeypatch.setattr(dask_backend, "CONNECT_TIMEOUT", 1)
+    code = main(["analyze", str(problems / "fourbar_fig41.toml"), "--backend", "dask", "--scheduler",
+                 "tcp://127.0.0.1:9", "--samples", "100", "--method", "all"])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and "cannot connect to the Dask scheduler at 'tcp://127.0.0.1:9'" in err

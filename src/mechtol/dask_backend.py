@@ -26,6 +26,9 @@ logger = logging.getLogger(__name__)
 
 _clients: dict = {}
 
+#: seconds to wait for a scheduler given by address
+CONNECT_TIMEOUT = 10
+
 
 def client(scheduler: str | None = None):
     """A Dask client: connected to ``scheduler`` (an address), else to a local cluster of 2 workers.
@@ -39,7 +42,10 @@ def client(scheduler: str | None = None):
     key = scheduler or "local"
     if key not in _clients:
         if scheduler:
-            _clients[key] = Client(scheduler)
+            try:
+                _clients[key] = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            except (OSError, TimeoutError) as err:       # unreachable, refused, not a scheduler
+                raise MechtolError(f"cannot connect to the Dask scheduler at {scheduler!r}: {err}") from None
         else:
             # one core each: the compiled solver's own threads would oversubscribe the machine
             cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",

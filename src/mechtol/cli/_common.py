@@ -138,6 +138,15 @@ MAX_SECONDS = 3600.0
 PILOT_SAMPLES = 2**16
 
 
+def connect(args) -> None:
+    """With --backend dask, reach the cluster before any work: an unreachable scheduler or a
+    missing extra is an error of the command, not a method skipped after the rest has run."""
+    if getattr(args, "backend", "local") == "dask":
+        from ..dask_backend import client
+
+        client(args.scheduler)
+
+
 def budget(args, solution, solves: int) -> None:
     """Refuse a Monte Carlo of ``solves`` samples that a pilot (:data:`PILOT_SAMPLES` of them, timed
     after one of its own blocks warms the solver up) estimates at more than :data:`MAX_SECONDS`."""

@@ -6,8 +6,8 @@ from ..comparison import EXTRA_METHODS, METHODS, compare
 from ..records import comparison_record
 from ..render import comparison_text
 from ..assembly import solve
-from ._common import (add_backend_arguments, add_problem_arguments, budget, emit, load_problem, positive_int,
-                      progress_bar, seed)
+from ._common import (add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
+                      positive_int, progress_bar, seed)
 
 
 def add_parser(sub):
@@ -35,6 +35,7 @@ def add_parser(sub):
 
 def run(args) -> int:
     model, at = load_problem(args)
+    connect(args)
     budget(args, solve(model, at), args.samples)
     methods = (METHODS + (("sobol",) if args.sobol else ())) if args.method == "all" else ("dlm", "rss", args.method)
     # compare(model, at): the nominal solve is timed with the DLM, as the timings always were

@@ -11,8 +11,8 @@ from ..errors import ArgumentError
 from ..files import save_figure
 from ..records import band_record
 from ..render import band_figure, band_text
-from ._common import (add_backend_arguments, add_problem_arguments, budget, emit, load_problem, positive_int,
-                      progress_bar, seed)
+from ._common import (add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
+                      positive_int, progress_bar, seed)
 
 
 def add_parser(sub):
@@ -36,6 +36,8 @@ def add_parser(sub):
 
 def run(args) -> int:
     model, at = load_problem(args)
+    if args.samples:
+        connect(args)
     if not args.sigma > 0:
         raise ArgumentError("--sigma must be positive")
     band = error_band(model, args.input, at=at, n=args.sigma)     # checks for a point before sweeping
