@@ -179,7 +179,7 @@ def test_path_normal():
 def test_with_tolerances_copies_the_whole_model(problems):
     m = mechtol.load(problems / "fourbar_fig41.toml")
     m.review_note = "a field Model does not know of"
-    new = m.with_tolerances({"r1": 0.06, "not_a_parameter": 1.0})
+    new = m.with_tolerances({"r1": 0.06})     # (a name that is not a parameter is refused: test_model_api)
     assert new.review_note == m.review_note and new.condition_limit == m.condition_limit
     assert list(new.parameters) == list(m.parameters)                  # the order of X is kept
     assert new.parameters["r1"].tol == 0.06 and new.parameters["r1"].sigma == pytest.approx(0.02)

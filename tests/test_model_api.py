@@ -62,3 +62,17 @@ def test_distributions_set_sigma():
     assert m.parameter("c", 1.0, tol=0.3, distribution="uniform").sigma == pytest.approx(0.3 / 3**0.5)
     assert m.parameter("d", 1.0, tol=0.3, distribution="triangular").sigma == pytest.approx(0.3 / 6**0.5)
     assert not m.parameter("e", 1.0).toleranced
+
+
+def test_with_tolerances_refuses_a_name_it_would_ignore(problems):
+    # a misspelt parameter was silently ignored: the copy kept r1's declared tolerance
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    with pytest.raises(ProblemError, match="'r11' is not a declared parameter.*did you mean 'r1'"):
+        model.with_tolerances({"r11": 0.01})
+
+
+@pytest.mark.parametrize("values", ["abc", [None], [[1.0, 2.0]], []])
+def test_sweep_values_that_are_not_numbers(problems, values):
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    with pytest.raises(ProblemError, match="sweep values must be a non-empty list of finite numbers"):
+        mechtol.sweep(model, "theta6", values=values)

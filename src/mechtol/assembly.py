@@ -273,7 +273,10 @@ def sweep(model: Model, input: str | None = None, values: Sequence[float] | None
     k_in = c.input_names.index(input)
     declared = model.inputs[input].sweep
     _fits(c, len(values) if values is not None else declared[2] if declared is not None else 0)
-    grid = np.asarray(model.inputs[input].sweep_values() if values is None else values, dtype=float)
+    try:
+        grid = np.asarray(model.inputs[input].sweep_values() if values is None else values, dtype=float)
+    except (TypeError, ValueError):
+        raise ProblemError(f"sweep values must be a non-empty list of finite numbers, got {values!r}") from None
     if grid.ndim != 1 or grid.size == 0 or not np.all(np.isfinite(grid)):
         raise ProblemError("sweep values must be a non-empty list of finite numbers")
     steps = np.diff(grid)

@@ -486,7 +486,16 @@ class Model:
         ratio of each parameter: its cost's, else its own tol/sigma, else its distribution's).
 
         Everything else is this model's: the copy is made whole, then the tolerances replaced.
+
+        Raises
+        ------
+        ProblemError
+            A name that is not a declared parameter, or a tolerance that is not a positive number.
         """
+        for key in tolerances:
+            if key not in self.parameters:
+                raise ProblemError(f"'{key}' is not a declared parameter: it has no tolerance to replace",
+                                   hint=did_you_mean(str(key), self.parameters))
         new = self.copy(name=name)
         for p in self.parameters.values():
             if p.name not in tolerances:
