@@ -70,10 +70,12 @@ def load_problem(args, *, outputs: bool = True):
     """Load the problem and check the --at names against its inputs; unless ``outputs`` is False
     (``mechtol solve``, which shows the unknowns too), the problem must declare an output."""
     model = load(args.problem)
-    if not model.outputs and (outputs or not model.unknowns):
-        raise ProblemError("the problem declares no [outputs]" + (" and no [unknowns]: there is nothing to compute"
-                           if not model.unknowns else ": there is nothing to analyse (mechtol solve shows the unknowns)"),
+    if not model.outputs and not model.unknowns:
+        raise ProblemError("the problem declares no [outputs] and no [unknowns]: there is nothing to compute",
                            source=model.source)
+    if not model.outputs and outputs:
+        raise ProblemError("the problem declares no [outputs]: there is nothing to analyse "
+                           "(mechtol solve shows the unknowns)", source=model.source)
     at = parse_at(args.at)
     try:
         model.compiled.input_vector(at)
