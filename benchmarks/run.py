@@ -10,7 +10,7 @@ are checked to agree first. Whole processes against whole processes: ``mechtol a
 --method mc`` of 5 x 10^6 samples against a numpy script that draws its samples and solves them
 in closed form, and the ``mechtol sweep`` command's full cycle (100 positions x 100,000
 samples) against the closed form over the same cycle, and against itself without the pilot
-that times it (``--yes``). The one-way clutch at the edge of its
+that times it (``--yes``); ``mechtol solve`` against importing casadi, numpy and scipy.special. The one-way clutch at the edge of its
 assembly range (16 % cannot assemble) against the same clutch at its classic design (none
 fails). Then the DLM over 100 crank positions, 1,024 vertices, one IPOPT worst case, the
 peak memory of Monte Carlo runs of 10^6 and 10^8 samples (each in a fresh process; --quick:
@@ -244,6 +244,11 @@ def main(argv=None):
     sweep_cmd = [MECHTOL, "sweep", str(PROBLEM), "--samples", str(N), "--check-positions", "100", "--json", "--quiet"]
     t_sweep_cmd, t_sweep_yes, r_pilot = alternate(sweep_cmd, [*sweep_cmd, "--yes"], runs=3)
 
+    # start-up: the smallest command against importing what it cannot do without
+    t_solve_cmd, t_imports, r_startup = alternate([MECHTOL, "solve", str(PROBLEM), "--quiet"],
+                                                  [sys.executable, "-c", "import casadi, numpy, scipy.special"],
+                                                  runs=5)
+
     (t_edge, mc_edge), (t_classic, mc_classic) = clutch_rates()
 
     sensitivity_along(cycle)
@@ -289,6 +294,8 @@ def main(argv=None):
          "target < 3 s"),
         ("  the same with --yes (no pilot)", f"100 x {N:,}", t_sweep_yes,
          f"with its pilot {r_pilot:.2f}x this"),
+        ("process: mechtol solve (start-up)", "one position", t_solve_cmd,
+         f"{r_startup:.2f}x importing casadi, numpy, scipy.special ({t_imports:.2f} s)"),
         ("clutch, 16 % cannot assemble", "200,000 samples", t_edge,
          f"{edge_rate:,.0f} samples/s, every one classified ({mc_edge.failed['no_assembly']:,} no_assembly)"),
         ("clutch, classic design: none fails", "200,000 samples", t_classic,
