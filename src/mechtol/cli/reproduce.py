@@ -12,9 +12,11 @@ def add_parser(sub):
     lines = "\n".join(f"  {name:<12} {t.title}" for name, t in TARGETS.items())
     p = sub.add_parser(
         "reproduce", help="reproduce thesis tables and figures into results/",
-        description="Compute the thesis' tables and figures and write, for each TARGET, "
-                    "DIR/TARGET/summary.json, its figures (PNG) and a README.md setting the "
-                    "numbers beside the thesis' own.",
+        description="Compute the thesis' tables and figures and write, for each TARGET,\n"
+                    "DIR/TARGET/summary.json, its figures (PNG) and a README.md setting the numbers\n"
+                    "beside the thesis' own; and DIR/environment.json, the platform that computed them\n"
+                    "(library versions, CPU kernels). On the same platform the files come out the same\n"
+                    "byte for byte.",
         epilog=f"targets:\n{lines}\n  all          every target", formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("targets", nargs="+", metavar="TARGET", help="a target name, or 'all'")
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results/)")
