@@ -24,26 +24,25 @@ def add_problem_arguments(parser):
                         help="print one JSON object on stdout and nothing else")
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
+def _integer(text: str, least: int, too_small: str) -> int:
+    """``text`` as an integer >= ``least``, else argparse's error (``too_small`` before the value)."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    if value < least:
+        raise argparse.ArgumentTypeError(f"{too_small}, got {value}")
     return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    return _integer(text, 1, "must be at least 1")
 
 
 def seed(text: str) -> int:
     """argparse type: a seed, an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"a seed is 0 or more, got {value}")
-    return value
+    return _integer(text, 0, "a seed is 0 or more")
 
 
 def parse_at(items: list[str]) -> dict[str, float]:
