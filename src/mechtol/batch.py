@@ -58,8 +58,8 @@ from pathlib import Path
 import casadi
 import numpy as np
 
-from .errors import ConvergenceError, SingularError
-from .newton import RTOL, condition, linearize, null_unknowns
+from .errors import ConvergenceError
+from .newton import RTOL, linearize, singular_error
 
 __all__ = ["BatchSolver", "BatchResult", "Reference", "batch_solver", "solve_many", "solve_stacked", "STATUS",
            "NEWTON_PASSES", "cache_dir", "compiler", "COMPILE_THRESHOLD"]
@@ -341,11 +341,8 @@ class Reference:
         try:
             dU_dX = -np.linalg.solve(lin.B, lin.A) if lin.B.size else np.zeros((0, solution.X.size))
         except np.linalg.LinAlgError:
-            cond, null = condition(lin)
-            involved = null_unknowns(c, null)
-            raise SingularError(f"dh/dU is singular at the reference {c.format_at(solution.q)} (condition number "
-                                f"{cond:.3g}): a batch cannot be predicted from a toggle position; unknowns "
-                                f"involved: {', '.join(involved)}", involved, cond) from None
+            raise singular_error(c, lin, f"the reference {c.format_at(solution.q)}",
+                                 "a batch cannot be predicted from a toggle position") from None
         # the sizes move by about the relative tolerances across samples: a sound yardstick, unless
         # an equation's terms all vanish at the reference (a loop's y at a dead centre, every term
         # 0) and are of the tolerances' size in the samples: then the terms' reach over the

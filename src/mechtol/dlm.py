@@ -51,8 +51,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import Solution, Sweep
-from .errors import SingularError, non_finite
-from .newton import COND_LIMIT, COND_WARN, Linearization, condition, condition_limit, linearize, null_unknowns
+from .errors import non_finite
+from .newton import COND_LIMIT, COND_WARN, Linearization, condition, condition_limit, linearize, singular_error
 from .tables import html_table
 
 __all__ = ["Sensitivity", "sensitivity", "sensitivity_along"]
@@ -263,13 +263,10 @@ def sensitivity_along(sweep: Sweep) -> list[Sensitivity]:
 
 
 def _from_linearization(c, lin: Linearization, q) -> Sensitivity:
-    cond, null = condition(lin)
+    cond, _ = condition(lin)
     if cond > condition_limit(c):
-        involved = null_unknowns(c, null)
-        raise SingularError(
-            f"dh/dU is singular at {c.format_at(q)} (condition number "
-            f"{cond:.3g}): the mechanism is at a toggle position and has no sensitivities there; "
-            f"unknowns involved: {', '.join(involved)}", involved, cond)
+        raise singular_error(c, lin, c.format_at(q), "the mechanism is at a toggle position and has no "
+                             "sensitivities there")
     return _sensitivities(c, np.array([cond]), Linearization(*(m[None] for m in lin)), q[None])[0]
 
 

@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import ConvergenceError, Stuck
+from .errors import ConvergenceError, SingularError, Stuck
 
 __all__ = ["RTOL", "PRECISE", "COND_LIMIT", "COND_WARN", "Linearization", "linearize", "condition", "condition_limit",
            "null_unknowns", "newton", "involved_unknowns", "walk", "off_branch", "wrap_angle"]
@@ -134,6 +134,15 @@ def null_unknowns(c, direction: np.ndarray) -> list[str]:
         return []
     big = np.abs(direction) >= 0.3 * np.max(np.abs(direction))
     return [n for n, b in zip(c.unknown_names, big) if b]
+
+
+def singular_error(c, lin: Linearization, where: str, consequence: str) -> SingularError:
+    """The error of a position where dh/dU is singular: its condition number and the unknowns of
+    its null direction, with what cannot be had there (``consequence``)."""
+    cond, null = condition(lin)
+    involved = null_unknowns(c, null)
+    return SingularError(f"dh/dU is singular at {where} (condition number {cond:.3g}): {consequence}; "
+                         f"unknowns involved: {', '.join(involved)}", involved, cond)
 
 
 def newton(c, U0, X, q, corrector: bool = False) -> tuple[np.ndarray, float, Linearization]:
