@@ -145,8 +145,7 @@ class Sensitivity:
     def worst_case(self) -> np.ndarray:
         """Half-width of the worst-case band of each output, sum_j |S_ij| tol_j (4.17), plus the
         support function of each block's disc, radius_k ||S_k||."""
-        radii = np.array([b.radius for b in self.blocks])
-        return np.abs(self.S) @ self.tol + self.block_norms() @ radii
+        return _worst_case(self.S, self.tol, self.blocks)
 
     def worst_case_of(self, row: np.ndarray, mask: np.ndarray | None = None) -> float:
         """The worst case of the combination ``row @ dX`` of the parameters' deviations (a row of
@@ -228,6 +227,16 @@ class Sensitivity:
                           caption="DLM stack-ups and contributions (declared units)", digits=5)
 
 
+def _worst_case(S: np.ndarray, tol: np.ndarray, blocks) -> np.ndarray:
+    """sum_j |S_ij| tol_j (4.17) plus radius_k ||(S_ik,x, S_ik,y)|| of each block's disc, for S of
+    shape (..., outputs, parameters): one position's :attr:`Sensitivity.worst_case`, or many."""
+    linear = np.abs(S) @ tol
+    if not blocks:
+        return linear
+    norms = np.stack([np.hypot(S[..., b.columns[0]], S[..., b.columns[1]]) for b in blocks], axis=-1)
+    return linear + norms @ np.array([b.radius for b in blocks])
+
+
 def sensitivity(solution: Solution) -> Sensitivity:
     """DLM sensitivities at an assembled position (equations 4.9-4.16).
 
@@ -293,9 +302,7 @@ def _sensitivities(c, conds, lin: Linearization, q) -> list[Sensitivity]:
     # nor a stack-up (a tolerance of 1e308 overflows one): Sensitivity.worst_case and the diagonal
     # of its covariance, at every position at once
     with np.errstate(over="ignore", invalid="ignore"):
-        stack = np.abs(S_d) @ tol + np.einsum("kij,jl,kil->ki", S_d, cov, S_d)
-        for b in c.blocks:
-            stack = stack + b.radius * np.hypot(S_d[..., b.columns[0]], S_d[..., b.columns[1]])
+        stack = _worst_case(S_d, tol, c.blocks) + np.einsum("kij,jl,kil->ki", S_d, cov, S_d)
     for k in np.flatnonzero(~np.all(np.isfinite(stack), axis=1)):
         non_finite(c.output_names, stack[k], "the worst case or the variance of output", c.format_at(q[k]))
     return [Sensitivity(c.output_names, c.parameter_names, c.unknown_names, S_d[k], dU[k] * xs / us,
