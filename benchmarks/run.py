@@ -39,9 +39,9 @@ import chain
 import mechtol
 import stewart
 from mechtol import check_band, error_band, monte_carlo, optimize, sensitivity_along, vertices
-from mechtol.batch import solve_many
-from mechtol.montecarlo import sample
+from mechtol.analysis.montecarlo import sample
 from mechtol.reproduce import run as reproduce
+from mechtol.solver.batch import solve_many
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = ROOT / "problems" / "fourbar_fig41.toml"

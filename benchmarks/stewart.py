@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import mechtol
-from mechtol.montecarlo import sample
+from mechtol.analysis.montecarlo import sample
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = ROOT / "problems" / "stewart.toml"

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 import mechtol
-from mechtol.assembly import solution_of, sweep_of
-from mechtol.ellipse import path_normal
-from mechtol.moments import implicit_derivatives
+from mechtol.analysis.ellipse import path_normal
+from mechtol.analysis.moments import implicit_derivatives
+from mechtol.solver.assembly import solution_of, sweep_of
 
 SRC = Path(mechtol.__file__).resolve().parent
 
@@ -62,7 +62,7 @@ def test_reference_of_a_copy_keeps_the_models_tolerances(fourbar):
 
 
 def test_first_api_keyword_forms(fourbar):
-    from mechtol.batch import solve_many
+    from mechtol.solver.batch import solve_many
 
     cycle = mechtol.sweep(fourbar, "theta6", [100, 110, 120])
     band = mechtol.error_band(cycle)

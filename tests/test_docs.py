@@ -35,25 +35,81 @@ def test_readme_python_example_runs(monkeypatch):
     assert namespace["sol"].at == {"theta6": 120.0}
 
 
-def test_architecture_names_every_module():
+def _architecture():
+    """docs/architecture.md as [(unit, [module, ...]), ...] in its order: the foundations' loose
+    modules each a unit of their own, then each folder (``model``, ...) with its modules in order."""
     text = (ROOT / "docs" / "architecture.md").read_text()
+    units = []
+    for section in re.split(r"^## ", text, flags=re.M)[1:]:
+        heading = section.splitlines()[0]
+        rows = re.findall(r"^\| `([\w/]+(?:\.py)?)` \|", section, re.M)
+        folder = re.match(r"`(\w+)/`", heading)
+        if heading.startswith("Foundations"):
+            units += [(row.removesuffix(".py"), [row.removesuffix(".py")]) for row in rows]
+        elif rows and all(row.endswith("/") for row in rows):       # folders named as a whole
+            units += [(row.removesuffix("/"), []) for row in rows]
+        elif folder:
+            units.append((folder.group(1), [row.removesuffix(".py") for row in rows]))
+    return units
+
+
+def _unit(module):
+    """The unit of a dotted module path: its folder below mechtol, or the loose module's name."""
+    return module.split(".")[1] if module.count(".") else None
+
+
+def test_architecture_names_every_module():
+    units = dict(_architecture())
     package = Path(mechtol.__file__).resolve().parent
-    modules = {p.name for p in package.glob("*.py") if p.name not in ("__init__.py", "__main__.py")}
-    missing = sorted(m for m in modules if f"`{m}`" not in text)
+    missing = []
+    for path in sorted(package.rglob("*.py")):
+        parts = path.relative_to(package).with_suffix("").parts
+        if parts[-1] in ("__init__", "__main__"):
+            continue
+        unit, name = parts[0], parts[-1]
+        if unit not in units or (units[unit] and name not in units[unit]):
+            missing.append("/".join(parts) + ".py")
     assert not missing, f"docs/architecture.md does not say where {', '.join(missing)} stand"
 
 
-def test_architecture_lists_modules_above_what_imports_them():
-    # docs/architecture.md: "a module imports only modules above it in the list"
+def test_architecture_gives_the_folders_in_import_order():
+    # docs/architecture.md: a module imports only its own folder, the folders listed above its own
+    # and the foundations; within a folder, only the modules listed above it
     from test_api import _import_graph
 
-    text = (ROOT / "docs" / "architecture.md").read_text()
-    order = [m.removesuffix(".py").removesuffix("/") for m in re.findall(r"^\| `([\w/]+(?:\.py)?)` \|", text, re.M)]
+    units = _architecture()
+    rank = {unit: k for k, (unit, _) in enumerate(units)}
+    within = {unit: {m: k for k, m in enumerate(ms)} for unit, ms in units}
+    assert [u for u, _ in units][-7:] == ["model", "compliant", "solver", "analysis", "present", "reproduce", "cli"]
     graph, _ = _import_graph()
-    imports = {}
+    wrong = []
     for module, targets in graph.items():
-        unit = module.split(".")[1] if "." in module else None
-        imports.setdefault(unit, set()).update(t.split(".")[1] for t in targets if "." in t and t.split(".")[1] != unit)
-    for k, unit in enumerate(order):
-        below = sorted(imports.get(unit, set()) - set(order[:k]))
-        assert not below, f"{unit} imports {', '.join(below)}, listed below it (or not at all)"
+        here = _unit(module)
+        if here is None or module == "mechtol.__main__":      # the package's face hands everything on
+            continue
+        for target in targets:
+            there = _unit(target)
+            if there is None:
+                wrong.append(f"{module} imports the package's face")
+            elif there != here and rank[there] > rank[here]:
+                wrong.append(f"{module} imports {target}, from a folder listed below its own")
+            elif there == here and within[here] and module.count(".") == 2 and target.count(".") == 2 \
+                    and within[here][target.split(".")[2]] > within[here][module.split(".")[2]]:
+                wrong.append(f"{module} imports {target}, listed below it in its folder")
+    assert not wrong, "; ".join(wrong)
+
+
+def test_at_most_four_modules_lie_loose():
+    # the foundations every folder uses; everything else is in a folder of its layer
+    package = Path(mechtol.__file__).resolve().parent
+    loose = sorted(p.name for p in package.glob("*.py") if p.name not in ("__init__.py", "__main__.py"))
+    assert len(loose) <= 4, loose
+
+
+def test_the_tests_mirror_the_folders():
+    # a change to a folder of the package has its tests beside it in the tree: tests/model/, tests/solver/ ...
+    package = Path(mechtol.__file__).resolve().parent
+    folders = {p.name for p in package.iterdir() if (p / "__init__.py").is_file()}
+    tests = Path(__file__).resolve().parent
+    kept = {p.name for p in tests.iterdir() if p.is_dir() and any(p.glob("test_*.py"))}
+    assert kept == folders, (sorted(kept - folders), sorted(folders - kept))

@@ -140,4 +140,4 @@ def test_a_batch_about_an_exact_toggle_is_a_singular_error():
     model = mechtol.loads(SINGULAR_AT_NOMINAL)
     reference = mechtol.solve(model)
     with pytest.raises(mechtol.SingularError, match="singular at the reference.*unknowns involved: x"):
-        mechtol.batch.solve_many(reference, np.zeros((1, 3)))
+        mechtol.solver.batch.solve_many(reference, np.zeros((1, 3)))

@@ -14,22 +14,23 @@ the position it analyses: a :class:`Solution` (or, over a motion cycle, a :class
 >>> mechtol.monte_carlo(sol, samples=100_000, seed=1).inside[3.0]   # doctest: +SKIP
 """
 
-from .allocation import Allocation, allocate, verify
-from .assembly import Solution, Sweep, solve, sweep
-from .bands import Band, BandCheck, check_band, error_band
-from .comparison import Comparison, compare
-from .dlm import Sensitivity, sensitivity, sensitivity_along
-from .ellipse import Ellipse
+from ._version import __version__
+from .analysis.allocation import Allocation, allocate, verify
+from .analysis.bands import Band, BandCheck, check_band, error_band
+from .analysis.comparison import Comparison, compare
+from .analysis.dlm import Sensitivity, sensitivity, sensitivity_along
+from .analysis.ellipse import Ellipse
+from .analysis.moments import SecondOrder, second_order
+from .analysis.montecarlo import MonteCarlo, monte_carlo
+from .analysis.reliability import (Exceedance, MostProbablePoint, Rejects, form, importance_sampling, probability_below,
+                                   rejects)
+from .analysis.worstcase import Optimum, Vertices, optimize, vertices
 from .errors import (AllocationError, ArgumentError, AssemblyError, ConvergenceError, MechtolError, ProblemError,
                      SingularError, SolveError)
-from .model import Model
-from .moments import SecondOrder, second_order
-from .montecarlo import MonteCarlo, monte_carlo
-from .problem import load, loads
-from .reliability import Exceedance, MostProbablePoint, Rejects, form, importance_sampling, probability_below, rejects
-from .worstcase import Optimum, Vertices, optimize, vertices
+from .model.model import Model
+from .model.problem import load, loads
+from .solver.assembly import Solution, Sweep, solve, sweep
 
-__version__ = "0.1.0"
 
 __all__ = [
     # describe and solve

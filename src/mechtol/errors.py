@@ -175,7 +175,7 @@ class SingularError(SolveError):
 
 
 class Stuck(Exception):
-    """Continuation could not go on: raised by :func:`mechtol.newton.walk`, worded by its caller.
+    """Continuation could not go on: raised by :func:`mechtol.solver.newton.walk`, worded by its caller.
 
     ``fraction`` is how far along the path it got, ``U``, ``X``, ``q`` the last
     assembled position, ``condition`` and ``unknowns`` the diagnosis of dh/dU there.

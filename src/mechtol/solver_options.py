@@ -2,11 +2,11 @@
 
 One place, so that a tolerance is changed once. Each set is merged as
 ``{**BASE, **specific}``; every solver's own success test is mechtol's, not the
-solver's (see :mod:`mechtol.newton` and the status checks of the IPOPT callers).
+solver's (see :mod:`mechtol.solver.newton` and the status checks of the IPOPT callers).
 
 Rootfinders (CasADi ``newton`` and ``fast_newton``):
 
-``NEWTON``        the nominal solve, from the guesses (:func:`mechtol.newton.newton`)
+``NEWTON``        the nominal solve, from the guesses (:func:`mechtol.solver.newton.newton`)
 ``CORRECTOR``     a continuation step, from a tangent prediction: few iterations suffice,
                   and a step that needs more is better halved
 ``BATCH_NEWTON``  the batched solves of vertices and Monte Carlo (code-generated)
@@ -14,9 +14,9 @@ Rootfinders (CasADi ``newton`` and ``fast_newton``):
 IPOPT (``casadi.nlpsol``), silent and with its status checked by every caller:
 
 ``IPOPT_SILENT``  no output: the base of every set below
-``WORST_CASE``    the optimisation worst case (:mod:`mechtol.worstcase`)
-``FORM``          the most probable point (:mod:`mechtol.reliability`), to a tight tolerance
-``ALLOCATION``    tolerance allocation (:mod:`mechtol.allocation`)
+``WORST_CASE``    the optimisation worst case (:mod:`mechtol.analysis.worstcase`)
+``FORM``          the most probable point (:mod:`mechtol.analysis.reliability`), to a tight tolerance
+``ALLOCATION``    tolerance allocation (:mod:`mechtol.analysis.allocation`)
 """
 
 from __future__ import annotations
@@ -35,5 +35,5 @@ IPOPT_SILENT = {**QUIET, "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time"
 WORST_CASE = {**IPOPT_SILENT, "ipopt.tol": 1e-10, "ipopt.max_iter": 500}
 FORM = {**IPOPT_SILENT, "ipopt.tol": 1e-12, "ipopt.max_iter": 500}
 ALLOCATION = {**IPOPT_SILENT, "ipopt.tol": 1e-12, "ipopt.max_iter": 3000}
-#: the design NLP (mechtol.design): its path constraints are distances squared, held tightly
+#: the design NLP (mechtol.analysis.design): its path constraints are distances squared, held tightly
 DESIGN = {**IPOPT_SILENT, "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 3000}

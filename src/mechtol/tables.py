@@ -1,9 +1,9 @@
 """HTML tables, the one way mechtol writes them: the report page and the notebook display.
 
-Every result a user holds (:class:`~mechtol.assembly.Solution`, :class:`~mechtol.dlm.Sensitivity`,
-:class:`~mechtol.montecarlo.MonteCarlo`, :class:`~mechtol.comparison.Comparison`,
-:class:`~mechtol.allocation.Allocation`) shows itself in Jupyter through ``_repr_html_`` with
-these tables, and the report page (:mod:`mechtol.page`) is built of them too.
+Every result a user holds (:class:`~mechtol.solver.assembly.Solution`, :class:`~mechtol.analysis.dlm.Sensitivity`,
+:class:`~mechtol.analysis.montecarlo.MonteCarlo`, :class:`~mechtol.analysis.comparison.Comparison`,
+:class:`~mechtol.analysis.allocation.Allocation`) shows itself in Jupyter through ``_repr_html_`` with
+these tables, and the report page (:mod:`mechtol.present.page`) is built of them too.
 
 Examples
 --------

@@ -16,7 +16,7 @@ import sys
 import traceback
 import warnings
 
-from .. import __version__
+from .._version import __version__
 from ..errors import MechtolError, ProblemError, SolveError
 from . import allocate, analyze, design, report, reproduce, sensitivity, solve, sweep
 

@@ -8,10 +8,10 @@ import math
 import sys
 import time
 
+from ..analysis.montecarlo import BLOCK, monte_carlo
 from ..errors import ArgumentError, ProblemError, ResourceError
-from ..montecarlo import BLOCK, monte_carlo
-from ..problem import load
-from ..sampling import DESIGNS
+from ..model.problem import load
+from ..solver.sampling import DESIGNS
 
 AT_HELP = ("set an input, in its declared unit (repeatable): --at theta6=120 means 120 degrees "
            "if theta6 is declared with unit = \"deg\"")
@@ -91,7 +91,7 @@ def print_json(data) -> None:
 
 def emit(args, model, record, render) -> int:
     """Print ``record`` as the one JSON object (--json) or as its text, ``render(model, record)``
-    (one of :mod:`mechtol.render`'s)."""
+    (one of :mod:`mechtol.present.render`'s)."""
     if args.json:
         print_json(record)
     else:
@@ -143,7 +143,7 @@ def connect(args) -> None:
     """With --backend dask, reach the cluster before any work: an unreachable scheduler or a
     missing extra is an error of the command, not a method skipped after the rest has run."""
     if getattr(args, "backend", "local") == "dask":
-        from ..dask_backend import client
+        from ..solver.dask_backend import client
 
         client(args.scheduler)
 

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from ..allocation import allocate, verify
+from ..analysis.allocation import allocate, verify
 from ..errors import ArgumentError
-from ..records import allocation_record
-from ..render import allocation_text
+from ..present.records import allocation_record
+from ..present.render import allocation_text
 from ._common import emit, load_problem, positive_int, seed
 
 

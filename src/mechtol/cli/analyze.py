@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from ..comparison import EXTRA_METHODS, METHODS, compare
-from ..records import comparison_record
-from ..render import comparison_text
-from ..assembly import solve
+from ..analysis.comparison import EXTRA_METHODS, METHODS, compare
+from ..present.records import comparison_record
+from ..present.render import comparison_text
+from ..solver.assembly import solve
 from ._common import (add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
                       positive_int, progress_bar, seed)
 

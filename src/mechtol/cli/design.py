@@ -5,10 +5,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..design import design, write_nominals
-from ..files import write_text
-from ..records import design_record
-from ..render import design_text
+from ..analysis.design import design, write_nominals
+from ..present.files import write_text
+from ..present.records import design_record
+from ..present.render import design_text
 from ._common import emit, load_problem, positive_int, seed
 
 

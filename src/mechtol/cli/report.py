@@ -8,16 +8,16 @@ import io
 import sys
 from pathlib import Path
 
-from ..allocation import allocate
-from ..assembly import sweep
-from ..bands import error_band
-from ..comparison import METHODS, compare
+from ..analysis.allocation import allocate
+from ..analysis.bands import error_band
+from ..analysis.comparison import METHODS, compare
 from ..errors import MechtolError
-from ..page import csv_tables, report_html
-from ..files import save_figure, write_json, write_text
-from ..records import comparison_record
-from ..render import comparison_figure, comparison_markdown, histogram_figure, pareto_figure
-from ..sampling import DESIGNS
+from ..present.files import save_figure, write_json, write_text
+from ..present.page import csv_tables, report_html
+from ..present.records import comparison_record
+from ..present.render import comparison_figure, comparison_markdown, histogram_figure, pareto_figure
+from ..solver.assembly import sweep
+from ..solver.sampling import DESIGNS
 from ._common import AT_HELP, load_problem, positive_int, seed
 
 

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from ..assembly import solve
-from ..dlm import sensitivity
-from ..records import sensitivity_record, solution_record
-from ..render import sensitivity_text
+from ..analysis.dlm import sensitivity
+from ..present.records import sensitivity_record, solution_record
+from ..present.render import sensitivity_text
+from ..solver.assembly import solve
 from ._common import add_problem_arguments, emit, load_problem
 
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from ..assembly import solve
-from ..records import solution_record
-from ..render import solution_text
+from ..present.records import solution_record
+from ..present.render import solution_text
+from ..solver.assembly import solve
 from ._common import add_problem_arguments, emit, load_problem
 
 

@@ -6,11 +6,11 @@ import sys
 
 import numpy as np
 
-from ..bands import check_band, error_band
+from ..analysis.bands import check_band, error_band
 from ..errors import ArgumentError
-from ..files import save_figure
-from ..records import band_record
-from ..render import band_figure, band_text
+from ..present.files import save_figure
+from ..present.records import band_record
+from ..present.render import band_figure, band_text
 from ._common import (add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
                       positive_int, progress_bar, seed)
 

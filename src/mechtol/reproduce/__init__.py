@@ -19,7 +19,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import ArgumentError
-from ..files import write_json
+from ..present.files import write_json
 from . import chapter3, chapter4, chapter5, clearance, compliance, handout, sensitivity, spatial, studies, synthesis
 from .environment import environment
 from .target import Target, load_problem, problem_file

@@ -3,17 +3,18 @@
 One function per table or figure computes and returns numbers; its target
 (``TARGETS``) names the figures and README it writes. The gauge is ``problems/force_gauge.toml``
 (Table 3.1 read as DESIGN.md explains: w = 3.5, h = 3.0, Np = 6, Ns = 1); the
-exact solution is :mod:`mechtol.beams`.
+exact solution is :mod:`mechtol.compliant.beams`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .. import beams, plots
-from ..assembly import solve, sweep
-from ..dlm import sensitivity, sensitivity_along
-from ..reliability import interference, probability_below
+from ..analysis.dlm import sensitivity, sensitivity_along
+from ..analysis.reliability import interference, probability_below
+from ..compliant import beams
+from ..present import plots
+from ..solver.assembly import solve, sweep
 from . import thesis
 from .target import Target, drawing, load_problem
 
@@ -242,7 +243,7 @@ thesis' own rounded inputs allow that much).
 {chr(10).join(rows)}
 
 - **F elliptic, S elliptic** are the exact large-deflection solution (Bisshopp-Drucker elliptic
-  integrals, `mechtol.beams`) of the cantilever of length l = L/2 with tip deflection δ = d/(2 Ns):
+  integrals, `mechtol.compliant.beams`) of the cantilever of length l = L/2 with tip deflection δ = d/(2 Ns):
   all eight agree with the thesis to the printed digits.
 - **F and σ_F** come from the explicit formula (3.9) with the thesis' fitted ε_P and first-order
   propagation (3.11) through the same DLM code as every mechanism (a problem with no unknowns):
@@ -311,7 +312,7 @@ def _readme_fit(r, pngs):
                  f"{r['linear_limit_1pct']:.4f} (the thesis: \"less than about 0.1\").\n")
     return f"""# Figure 3.{n}: the error function of the linear {r['quantity']} formula
 
-`mechtol reproduce fig3.{n}` — the exact end-loaded cantilever (`mechtol.beams`) against the linear
+`mechtol reproduce fig3.{n}` — the exact end-loaded cantilever (`mechtol.compliant.beams`) against the linear
 {r['quantity']} formula, ε = linear / exact − 1 as a function of δ/L, fitted by a quartic without
 constant term on 0 < δ/L < {r['range'][1]:g} (equation {eq}).
 

@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 
-from .. import plots
-from ..assembly import solve, sweep
-from ..bands import check_band, error_band
-from ..dlm import sensitivity
-from ..ellipse import contour_yield, ellipse
-from ..montecarlo import monte_carlo
-from ..reliability import importance_sampling
-from ..worstcase import optimize, vertices
+from ..analysis.bands import check_band, error_band
+from ..analysis.dlm import sensitivity
+from ..analysis.ellipse import contour_yield, ellipse
+from ..analysis.montecarlo import monte_carlo
+from ..analysis.reliability import importance_sampling
+from ..analysis.worstcase import optimize, vertices
+from ..present import plots
+from ..solver.assembly import solve, sweep
 from . import thesis
 from .target import Target, drawing, load_problem
 

@@ -4,7 +4,7 @@ The pseudo-rigid-body model with force equilibrium is
 ``problems/parallel_compliant.toml`` (theta2 held, as the thesis) and
 ``problems/parallel_compliant_px.toml`` (the coupler point's x displacement
 prescribed, as the FE model). The nonlinear beam FE model of Appendix B is
-:func:`appendix_b`, built with :mod:`mechtol.fea`. ``table5_1``, ``table5_2`` and
+:func:`appendix_b`, built with :mod:`mechtol.compliant.fea`. ``table5_1``, ``table5_2`` and
 ``fig5_5`` compute; their targets (``TARGETS``) name the figure and README they write.
 """
 
@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import plots
-from ..assembly import solve
-from ..dlm import sensitivity
-from ..fea import Frame
+from ..analysis.dlm import sensitivity
+from ..compliant.fea import Frame
+from ..present import plots
+from ..solver.assembly import solve
 from . import thesis
 from .target import Target, drawing, load_problem
 
@@ -243,7 +243,7 @@ def _readme_5_2(r, pngs):
 
 `mechtol reproduce table5.2` — the PRBM problems `problems/parallel_compliant.toml` (θ2 held) and
 `problems/parallel_compliant_px.toml` (the coupler point's x prescribed), and the nonlinear beam FE
-model of Appendix B (`mechtol.fea`, {r['fe_unknowns']} unknowns: 50 corotational Euler-Bernoulli
+model of Appendix B (`mechtol.compliant.fea`, {r['fe_unknowns']} unknowns: 50 corotational Euler-Bernoulli
 elements per flexible link, 5 per rigid segment; the assembly load step, then the coupler point
 moved {r['dx']:g} µm in x). The FE sensitivities come three ways: exactly (the DLM step S = C − D B⁻¹ A
 on the FE residual, i.e. implicit differentiation of the converged equilibrium) and by central

@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import clearances, plots
-from ..assembly import solve, sweep
-from ..bands import check_band, error_band
-from ..comparison import compare
-from ..dlm import Sensitivity, sensitivity
-from ..ellipse import ellipse, path_normal
-from ..montecarlo import monte_carlo
-from ..worstcase import optimize, vertices
+from ..analysis.bands import check_band, error_band
+from ..analysis.comparison import compare
+from ..analysis.dlm import Sensitivity, sensitivity
+from ..analysis.ellipse import ellipse, path_normal
+from ..analysis.montecarlo import monte_carlo
+from ..analysis.worstcase import optimize, vertices
+from ..model import clearances
+from ..present import plots
+from ..solver.assembly import solve, sweep
 from .target import Target, load_problem
 
 __all__ = ["clearance_study", "TARGETS"]
@@ -209,7 +210,7 @@ def _readme(r, pngs) -> str:
 `mechtol reproduce clearance` — the thesis leaves joint clearances out (Section 2.3: "usually the
 largest cause of mechanical error", "a basis for further research"); here they go back into its
 mechanisms. Each joint's pin and hole diameters are toleranced parameters and the pin's centre
-lies a vector v from the hole's, |v| = c = (hole − pin)/2 (`mechtol.clearances`).
+lies a vector v from the hole's, |v| = c = (hole − pin)/2 (`mechtol.model.clearances`).
 
 ## The Figure 4.1 four-bar with pins at O2, A, B and O4
 

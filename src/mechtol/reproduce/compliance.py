@@ -1,7 +1,7 @@
 """Compliant mechanisms beyond the constant PRBM (reproduce target ``prbm``): thesis
 recommendations 4, 5 and 6.
 
-gamma(n) and K_Theta(n) from the project's own elastica (:func:`mechtol.prbm.fit_load_ratio`)
+gamma(n) and K_Theta(n) from the project's own elastica (:func:`mechtol.compliant.prbm.fit_load_ratio`)
 against the published values; the end-loaded cantilever at several load ratios by the exact
 elastica, the constant PRBM, the load-dependent PRBM and the corotational FE beam; the Chapter 5
 parallel mechanism over its input range by the constant PRBM (``parallel_compliant_px.toml``),
@@ -15,11 +15,13 @@ import math
 
 import numpy as np
 
-from .. import beams, plots, prbm, prbm_fits
-from ..assembly import solve, sweep
-from ..comparison import compare
-from ..dlm import sensitivity
-from ..fea import Frame
+from ..analysis.comparison import compare
+from ..analysis.dlm import sensitivity
+from ..compliant import beams, prbm
+from ..compliant.fea import Frame
+from ..model import prbm_fits
+from ..present import plots
+from ..solver.assembly import solve, sweep
 from .chapter5 import appendix_b
 from .target import Target, load_problem
 
@@ -197,7 +199,7 @@ PRBM follows the nonlinearity, against FEA).
 ## γ(n) and K_Θ(n) from the project's own elastica
 
 The end-loaded cantilever under P(−n, 1) (Howell's load ratio n, axial over transverse, n > 0
-compressive) by quadrature of the elastica's first integral (`mechtol.beams.angled_tips`; the
+compressive) by quadrature of the elastica's first integral (`mechtol.compliant.beams.angled_tips`; the
 transverse case agrees with the elliptic integrals to 1e-11). γ by Howell and Midha's criterion:
 the largest pseudo-rigid-body angle Θ_max up to which the pseudo-rigid-body tip stays within 0.5 %
 (of the deflection) of the exact tip; where the load's own direction ends the range first (strongly

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..allocation import allocate
-from ..assembly import solve, sweep
-from ..bands import error_band
-from ..comparison import compare
-from ..files import write_json, write_text
-from ..page import report_html
-from ..records import comparison_record
+from ..analysis.allocation import allocate
+from ..analysis.bands import error_band
+from ..analysis.comparison import compare
+from ..present.files import write_json, write_text
+from ..present.page import report_html
+from ..present.records import comparison_record
+from ..solver.assembly import solve, sweep
 from .target import Target, load_problem, problem_file
 
 __all__ = ["report_page", "TARGETS"]

@@ -1,7 +1,7 @@
 """What drives the variation when the model is not linear (reproduce target ``sensitivity``).
 
 The DLM's percent contributions (the thesis' Section 3.3.4) are first order. Three problems set
-them beside the Sobol indices through the nonlinear model (:mod:`mechtol.sobol`): the Ishigami
+them beside the Sobol indices through the nonlinear model (:mod:`mechtol.analysis.sobol`): the Ishigami
 function, whose indices are known in closed form; the Figure 4.1 four-bar at theta6 = 120 deg,
 where the two should agree; and a toggle press at its dead centre, where they do not, with its
 capability, histogram and reject rates by every method.
@@ -14,11 +14,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..assembly import solve
-from ..comparison import compare
-from ..records import capability_record, rejects_record
-from ..render import histogram_figure, pareto_figure
-from ..sobol import sobol
+from ..analysis.comparison import compare
+from ..analysis.sobol import sobol
+from ..present.records import capability_record, rejects_record
+from ..present.render import histogram_figure, pareto_figure
+from ..solver.assembly import solve
 from .target import Target, load_problem
 
 __all__ = ["sensitivity_study", "ishigami_indices", "TARGETS"]
@@ -103,7 +103,7 @@ def _readme(r, pngs) -> str:
 `mechtol reproduce sensitivity` — the DLM's percent contributions (thesis Section 3.3.4,
 S_ij² σ_j² / σ_i²) beside the Sobol indices through the nonlinear model: first order (the share
 a source explains alone) and total (with its interactions), {SOBOL_SAMPLES:,} rows of a scrambled
-Sobol sequence each, 95 % bootstrap intervals (`mechtol.sobol`).
+Sobol sequence each, 95 % bootstrap intervals (`mechtol.analysis.sobol`).
 
 ## The Ishigami function (`problems/ishigami.toml`)
 

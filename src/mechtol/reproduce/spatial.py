@@ -12,12 +12,12 @@ import math
 
 import numpy as np
 
-from .. import plots
-from ..assembly import solve, sweep
-from ..bands import check_band, error_band
-from ..comparison import compare
-from ..montecarlo import monte_carlo
-from ..render import ellipsoid_outlines
+from ..analysis.bands import check_band, error_band
+from ..analysis.comparison import compare
+from ..analysis.montecarlo import monte_carlo
+from ..present import plots
+from ..present.render import ellipsoid_outlines
+from ..solver.assembly import solve, sweep
 from .target import Target, load_problem
 
 __all__ = ["spatial_study", "rssr_closed_form", "TARGETS"]
@@ -181,8 +181,8 @@ def _readme(result, pngs) -> str:
 
 `mechtol reproduce spatial` — the thesis' first recommendation for further research, "application
 of DLM to three-dimensional kinematic linkages". A spatial loop closes in three equations, its
-vectors given by rotations or components (`mechtol.spatial`); a spatial point's error is an
-ellipsoid (`mechtol.ellipsoid`) whose n-σ contour holds χ²(3 dof) at n², and the error normal to
+vectors given by rotations or components (`mechtol.model.spatial`); a spatial point's error is an
+ellipsoid (`mechtol.analysis.ellipsoid`) whose n-σ contour holds χ²(3 dof) at n², and the error normal to
 a spatial path is the largest extent of the 2-D ellipse in the plane normal to it.
 
 ## The RSSR four-bar (`problems/rssr.toml`)

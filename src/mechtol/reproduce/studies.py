@@ -7,11 +7,11 @@ baselines, and checks it through the nonlinear equations.
 
 from __future__ import annotations
 
-from .. import plots
-from ..allocation import allocate, verify
-from ..assembly import sweep
-from ..bands import error_band
-from ..records import baseline_record, check_record
+from ..analysis.allocation import allocate, verify
+from ..analysis.bands import error_band
+from ..present import plots
+from ..present.records import baseline_record, check_record
+from ..solver.assembly import sweep
 from .target import Target, load_problem
 
 __all__ = ["STUDIES", "allocation_studies", "TARGETS"]
@@ -109,7 +109,7 @@ def _readme(result, pngs) -> str:
     text = f"""# Tolerance allocation studies
 
 `mechtol reproduce allocation` — least-cost tolerances under worst-case and statistical
-specifications (`mechtol.allocation`), each beside two baselines (the declared tolerances scaled
+specifications (`mechtol.analysis.allocation`), each beside two baselines (the declared tolerances scaled
 by one common factor until the specification is met, and tolerances that make every parameter
 contribute equally where it matters most) and checked through the nonlinear equations. Costs in
 the relative units of each problem file's `[allocation]`.

@@ -3,7 +3,7 @@ mechanism synthesis.
 
 ``problems/fourbar_fig41_design.toml``: the Figure 4.1 four-bar's ten lengths moved within +-25 %
 to lower the largest 3-sigma normal error of the coupler point over the crank cycle, its path
-kept within 0.05 cm of today's at 12 crank positions (:func:`mechtol.design.design`); then design
+kept within 0.05 cm of today's at 12 crank positions (:func:`mechtol.analysis.design.design`); then design
 and allocation together at the allocation study's specification, against allocation alone.
 """
 
@@ -14,12 +14,12 @@ import math
 
 import numpy as np
 
-from .. import plots
-from ..allocation import allocate
-from ..assembly import solve, sweep
-from ..bands import error_band
-from ..design import design, with_nominals
-from ..records import design_record
+from ..analysis.allocation import allocate
+from ..analysis.bands import error_band
+from ..analysis.design import design, with_nominals
+from ..present import plots
+from ..present.records import design_record
+from ..solver.assembly import solve, sweep
 from .target import Target, load_problem
 
 __all__ = ["design_study", "TARGETS"]

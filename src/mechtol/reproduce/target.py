@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import MechtolError
-from ..files import save_figure, write_json, write_text
-from ..problem import load
+from ..model.problem import load
+from ..present.files import save_figure, write_json, write_text
 
 __all__ = ["Target", "drawing", "public", "problem_file", "load_problem"]
 

@@ -1,0 +1,585 @@
+"""Tolerance allocation: the least-cost tolerances that meet the specifications.
+
+Choose the tolerances t_j of the parameters that have a cost model
+(:class:`~mechtol.model.model.Cost`) to minimise sum_j c_j(t_j) within
+t_min <= t_j <= t_max, subject to every specification
+(:class:`~mechtol.model.model.Spec`) at every position it applies to:
+
+- worst case:   sum_j |S_ij| t_j + (fixed)                      <= T
+- statistical:  n sqrt(sum_j (S_ij t_j / k_j)^2 + (fixed))      <= T
+- normal:       n sqrt(sum_j (u^T S_:j t_j / k_j)^2 + (fixed))  <= T
+
+with S the DLM sensitivities, u the unit normal of a point's path, k_j the
+tol/sigma ratio of the process, and (fixed) what the toleranced parameters that
+are not allocated contribute. A spec ``over`` an input holds at every position
+of its sweep: all constraints at once.
+
+This is the DLM assumption: the sensitivities are evaluated once per position,
+at the nominal design, and kept fixed; they do not depend on the tolerances.
+The constraints are then linear or convex quadratic in t and the usual costs
+convex and decreasing, so IPOPT (through CasADi) finds the global optimum. The
+nonlinear truth is checked afterwards by :func:`verify` (vertex enumeration for
+worst-case specs, seeded Monte Carlo for statistical ones); ``iterations``
+re-allocates against tightened worst-case limits when the vertices exceed them.
+
+Every allocation is set beside two baselines: (a) the declared tolerances
+scaled by one common factor until the specs are met, (b) tolerances that make
+every allocated parameter contribute equally (to the worst case, or to the
+variance) where it matters most.
+
+Examples
+--------
+>>> import mechtol
+>>> m = mechtol.Model("stack")
+>>> for n, b in (("a", 1.0), ("b", 8.0)):
+...     _ = m.parameter(n, 10.0, tol=0.1); _ = m.cost(n, "reciprocal", a=0, b=b, t_min=1e-4, t_max=1)
+>>> _ = m.unknown("gap", 0.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+>>> _ = m.spec("fit", "statistical", output="gap", limit=0.3)
+>>> r = allocate(m)
+>>> [round(r.tolerances[n], 6) for n in ("a", "b")]   # t_j ~ b_j^(1/3): 1 : 2, sum t^2 = 0.09
+[0.134164, 0.268328]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import ClassVar
+
+import casadi
+import numpy as np
+from scipy import special
+
+from .. import solver_options
+from ..errors import AllocationError, SolveError
+from ..model.distributions import process_ratio, wilson
+from ..model.model import Model
+from ..solver.assembly import solve, sweep
+from ..tables import html_table
+from .dlm import sensitivity, sensitivity_along
+from .ellipse import path_normal
+from .ellipsoid import normal_plane, normal_spread
+from .montecarlo import monte_carlo
+from .worstcase import optimize, vertices
+
+__all__ = ["Allocation", "SpecResult", "Baseline", "Declared", "VertexCheck", "MonteCarloCheck",
+           "PositionCheck", "allocate", "verify", "AllocationError"]
+
+
+@dataclass(frozen=True)
+class _Linearised:
+    """One spec linearised: a row of coefficients per position it applies at."""
+
+    spec: object
+    values: np.ndarray          # input value of each row's position (declared units), or [nan]
+    g: np.ndarray               # (rows, allocated): d(spec quantity)/dX_j
+    fixed: np.ndarray           # (rows,): worst case sum or variance of the others
+    stride: int = 1             # rows per position (a spatial point's normal spec: its directions)
+
+    def achieved(self, t, ratios):
+        """The spec quantity at each position for tolerances t."""
+        if self.spec.kind == "worst_case":
+            return np.abs(self.g) @ t + self.fixed
+        return self.spec.sigma_level * np.sqrt((self.g / ratios) ** 2 @ t**2 + self.fixed)
+
+
+@dataclass(frozen=True)
+class SpecResult:
+    """One specification at some tolerances: the largest value of its quantity over its positions.
+
+    ``kind`` is the spec's type; ``where`` the position of the largest value ({input: value},
+    None for a spec at one position).
+    """
+
+    kind: str
+    limit: float
+    achieved: float
+    met: bool
+    where: dict | None
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A baseline allocation: a base set of tolerances scaled by the largest common ``factor``
+    that meets every spec. Not ``feasible``: ``why``, and nothing else."""
+
+    feasible: bool
+    why: str | None = None
+    factor: float | None = None
+    tolerances: dict | None = None
+    cost: float | None = None
+    #: (baseline cost - allocated cost) / baseline cost
+    saving: float | None = None
+
+
+@dataclass(frozen=True)
+class Declared:
+    """The declared tolerances (as the allocated quantity, t = ratio x sigma), their cost and specs."""
+
+    tolerances: dict
+    cost: float
+    specs: dict[str, SpecResult]
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """The result of :func:`allocate` (declared units).
+
+    ``specs`` holds each spec at the allocated tolerances, ``baselines`` the two baselines
+    (``scaled``, ``equal_contribution``), ``declared`` the declared tolerances for comparison;
+    ``effective_limits`` the limits the linearised problem was finally solved for (tightened
+    by ``iterations`` re-allocations).
+    """
+
+    parameters: tuple
+    tolerances: dict
+    cost: float
+    costs: dict
+    specs: dict[str, SpecResult]
+    status: str
+    baselines: dict[str, Baseline]
+    declared: Declared
+    iterations: int = 0
+    rows: list = field(default_factory=list, repr=False)
+    ratios: np.ndarray = field(default=None, repr=False)
+    effective_limits: dict = field(default_factory=dict)
+
+    def _repr_html_(self) -> str:
+        rows = [[n, self.declared.tolerances[n], t, self.costs[n]] for n, t in self.tolerances.items()]
+        specs = "; ".join(f"{k}: {v.achieved:.4g} of {v.limit:g}" for k, v in self.specs.items())
+        return html_table(["parameter", "declared", "allocated", "cost"], rows,
+                          caption=f"allocation: cost {self.cost:.5g} (declared {self.declared.cost:.5g}); {specs}")
+
+    @property
+    def baseline_costs(self) -> dict:
+        """{baseline: its cost, or None where it cannot meet the specification}."""
+        return {k: (b.cost if b.feasible else None) for k, b in self.baselines.items()}
+
+
+@dataclass(frozen=True)
+class VertexCheck:
+    """A worst-case spec checked by vertex enumeration at its ``positions`` positions (with joint
+    clearances, which the vertices hold on a grid of directions, also by the IPOPT worst case of
+    the output in both directions, which takes each joint's direction where it hurts)."""
+
+    method: ClassVar[str] = "vertex enumeration"
+    limit: float
+    nonlinear_worst: float
+    passed: bool
+    positions: int
+
+
+@dataclass(frozen=True)
+class PositionCheck:
+    """Monte Carlo at one position: the fraction ``inside`` the limit, its 95 % Wilson interval
+    (``low``, ``high``) and the failed samples; ``at`` the input value (None: one position)."""
+
+    at: float | None
+    inside: float
+    low: float
+    high: float
+    failed: dict
+
+
+@dataclass(frozen=True)
+class MonteCarloCheck:
+    """A statistical or normal spec checked by seeded Monte Carlo at some positions.
+
+    ``inside`` and ``interval`` are those of the worst position (``worst_position``);
+    ``target`` the yield the spec promises; ``passed``: no position significantly below it.
+    """
+
+    method: ClassVar[str] = "Monte Carlo"
+    samples: int
+    seed: int
+    target: float
+    limit: float
+    worst_position: float | None
+    inside: float
+    interval: tuple[float, float]
+    passed: bool
+    positions: tuple[PositionCheck, ...]
+
+
+def _ratios(model, names):
+    return np.array([process_ratio(model.parameters[n], model.costs[n].ratio) for n in names])
+
+
+#: a spatial point's normal spec holds along this many directions of its path's normal plane (5
+#: degrees apart over a half turn: the largest spread is missed by at most 1 - cos 2.5 deg, 0.1 %)
+PLANE_DIRECTIONS = 36
+
+
+def _path_normal(model, spec, s, *, plane: bool = False) -> tuple[list[int], np.ndarray]:
+    """A normal spec's point (its output indices) and the unit normal of its path at sensitivities s,
+    the path traced as the spec's ``over`` input (else the model's driving input) moves.
+
+    A spatial point's path has a normal plane: the direction of its largest spread there
+    (:func:`~mechtol.analysis.ellipsoid.normal_spread`), or with ``plane`` the rows of
+    :data:`PLANE_DIRECTIONS` directions of the plane, each of which the spec must hold along.
+    A planar point: its one normal (one row with ``plane``).
+    """
+    if not model.inputs:
+        raise AllocationError(f"spec '{spec.name}': a 'normal' spec needs an input that moves the point")
+    comps = [s.output_names.index(x) for x in model.outputs[spec.point].components]
+    tangent = s.dy_dq[comps, s.input_names.index(model.driving_input(spec.over))]
+    if len(comps) == 2:
+        u = path_normal(tangent)
+    else:
+        N = normal_plane(tangent)
+        angles = np.pi * np.arange(PLANE_DIRECTIONS) / PLANE_DIRECTIONS
+        u = (N @ np.stack([np.cos(angles), np.sin(angles)])).T if plane else \
+            normal_spread(tangent, s.covariance[np.ix_(comps, comps)])[1]
+    if not np.all(np.isfinite(u)):
+        raise AllocationError(f"spec '{spec.name}': the point does not move, its path has no normal")
+    return comps, (np.atleast_2d(u) if plane else u)
+
+
+def _linearise(model, spec, names) -> _Linearised:
+    c = model.compiled
+    if spec.over is not None:
+        sw = sweep(model, spec.over)
+        sens_list, values = sensitivity_along(sw), sw.values
+    else:
+        sens_list, values = [sensitivity(solve(model))], np.array([np.nan])
+    idx = [c.parameter_names.index(n) for n in names]
+    others = [k for k in range(len(c.parameter_names)) if c.toleranced[k] and c.parameter_names[k] not in names]
+    g, fixed, at = [], [], []
+    for s, value in zip(sens_list, values):
+        if spec.kind == "normal":     # one row per direction the spec holds along (a spatial point: several)
+            comps, U = _path_normal(model, spec, s, plane=True)
+            rows = [u @ s.S[comps] for u in U]
+        else:
+            rows = [s.S[s.output_names.index(spec.output)]]
+        for row in rows:
+            gains, extra = _joints(c, row, names, spec.kind == "worst_case")
+            g.append(row[idx] + gains)
+            if spec.kind == "worst_case":
+                fixed.append(float(np.abs(row[others]) @ s.tol[others]) + extra)
+            else:
+                fixed.append(float((row[others] ** 2) @ (s.sigma[others] ** 2)) + extra)
+            at.append(value)
+    return _Linearised(spec, np.array(at), np.array(g), np.array(fixed), len(at) // len(values))
+
+
+def _joints(c, row, names, worst: bool) -> tuple[np.ndarray, float]:
+    """What the joint clearances and zones (blocks) add to a spec's quantity for the row ``row``:
+    the coefficient of each allocated tolerance (a joint's diameters, or its radial clearance)
+    and the fixed rest (a worst case, or a variance).
+
+    A joint's worst case is c_max ||S_k||, c_max = (mu_hole - mu_pin + t_hole + t_pin)/2, so each
+    allocated diameter's tolerance enters with ||S_k||/2. Its variance is E[c^2]/m ||S_k||^2 (m = 2
+    on the circle, 4 in the disc), E[c^2] = ((mu_hole - mu_pin)/2)^2 + (s_hole^2 + s_pin^2)/4, so each
+    allocated sigma enters with ||S_k|| / (2 sqrt(m)). A radial clearance parameter: ||S_k||, and
+    ||S_k|| / sqrt(m). The rest is fixed.
+    """
+    gains, fixed = np.zeros(len(names)), 0.0
+    for b in c.blocks:
+        norm = math.hypot(row[b.columns[0]], row[b.columns[1]])
+        kind, *where = b.size
+        if kind == "constant" or not any(c.parameter_names[j] in names for j in where):
+            fixed += b.radius * norm if worst else (b.sigma * norm) ** 2
+            continue
+        m = 2.0 if b.draw == "contact" else 4.0
+        half = 0.5 if kind == "diameters" else 1.0       # dc/d(each diameter) or dc/d(radial)
+        mean = (c.nominal[where[0]] - c.nominal[where[1]]) / 2 if kind == "diameters" else c.nominal[where[0]]
+        fixed += mean * norm if worst else mean**2 / m * norm**2
+        for j in where:
+            name = c.parameter_names[j]
+            if name in names:
+                gains[names.index(name)] += half * norm if worst else half * norm / math.sqrt(m)
+            else:
+                fixed += half * c.tol[j] * norm if worst else (half * c.sigma[j] * norm) ** 2 / m
+    return gains, fixed
+
+
+def _spec_report(rows: list[_Linearised], t, ratios) -> dict[str, SpecResult]:
+    out = {}
+    for r in rows:
+        a = r.achieved(t, ratios)
+        k = int(np.argmax(a))
+        out[r.spec.name] = SpecResult(r.spec.kind, r.spec.limit, float(a[k]), bool(a[k] <= r.spec.limit * (1 + 1e-9)),
+                                      None if r.spec.over is None else {r.spec.over: float(r.values[k])})
+    return out
+
+
+def _meets(rows, t, ratios) -> bool:
+    return all(np.all(r.achieved(t, ratios) <= r.spec.limit * (1 + 1e-9)) for r in rows)
+
+
+def _cost(model, names, t) -> tuple[float, dict]:
+    costs = {n: float(model.costs[n](float(x))) for n, x in zip(names, t)}
+    return sum(costs.values()), costs
+
+
+def _largest_factor(rows, base, ratios, lo, hi) -> float | None:
+    """The largest lambda such that base * lambda, clipped to [lo, hi], meets every spec (bisection).
+
+    The spec quantities grow with every tolerance, so meeting them is monotone in lambda.
+    """
+    def ok(lam):
+        return _meets(rows, np.clip(base * lam, lo, hi), ratios)
+
+    if not ok(0.0):
+        return None
+    top = 1.0
+    while ok(top):
+        if top > 1e12:
+            return top          # even the process maxima meet the specs
+        top *= 2.0
+    bottom = top / 2.0 if top > 1.0 else 0.0
+    for _ in range(100):
+        mid = 0.5 * (bottom + top)
+        bottom, top = (mid, top) if ok(mid) else (bottom, mid)
+    return bottom
+
+
+def _baseline(model, names, rows, base, ratios, lo, hi, what, allocated_cost) -> Baseline:
+    lam = _largest_factor(rows, base, ratios, lo, hi)
+    if lam is None:
+        return Baseline(False, why=f"no common factor meets the specs within the process limits ({what})")
+    t = np.clip(base * lam, lo, hi)
+    total, _ = _cost(model, names, t)
+    return Baseline(True, factor=float(lam), tolerances=dict(zip(names, t.tolist())), cost=total,
+                    saving=(total - allocated_cost) / total)
+
+
+class _NLP:
+    """min sum_j c_j(t_j) subject to the linearised specs, built once per model and spec set."""
+
+    def __init__(self, model, names, shapes):
+        n = len(names)
+        z = casadi.SX.sym("z", n)                       # t = z * t_max
+        tmax = np.array([model.costs[nm].t_max for nm in names])
+        t = z * tmax
+        f = casadi.SX(0)
+        for j, nm in enumerate(names):
+            f = f + model.costs[nm](t[j])
+        params, g = [], []
+        for kind, positions in shapes:
+            G = casadi.SX.sym("G", positions, n)        # |g| for worst case, (g/k)^2 for the others
+            F = casadi.SX.sym("F", positions)
+            T = casadi.SX.sym("T")
+            params += [casadi.vec(G), F, T]
+            for p in range(positions):
+                if kind == "worst_case":
+                    g.append((casadi.dot(G[p, :].T, t) + F[p]) / T - 1)
+                else:
+                    g.append((casadi.dot(G[p, :].T, t * t) + F[p]) / T - 1)
+        nlp = {"x": z, "f": f, "g": casadi.vertcat(*g), "p": casadi.vertcat(*params)}
+        self.solver = casadi.nlpsol("allocation", "ipopt", nlp, solver_options.ALLOCATION)
+        self.tmax = tmax
+
+    def __call__(self, rows, ratios, lo, hi, start, limits):
+        p = []
+        for r in rows:
+            T = limits[r.spec.name]
+            if r.spec.kind == "worst_case":
+                G, F = np.abs(r.g), r.fixed
+            else:
+                G, F, T = (r.g / ratios) ** 2, r.fixed, T**2 / r.spec.sigma_level**2
+            p += [G.ravel(order="F"), F, [T]]
+        sol = self.solver(x0=start / self.tmax, p=np.concatenate(p), lbx=lo / self.tmax, ubx=hi / self.tmax,
+                          ubg=0)
+        return np.array(sol["x"], dtype=float).ravel() * self.tmax, self.solver.stats()["return_status"]
+
+
+def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: int = 0, samples: int = 20_000,
+             seed: int = 0, positions: int = 10) -> Allocation:
+    """Least-cost tolerances meeting the model's specifications (see the module docstring).
+
+    Parameters
+    ----------
+    specs : sequence of str, optional
+        The specs to meet; default: all of the model's.
+    iterations : int
+        After allocating, check each spec through the nonlinear equations (worst case:
+        vertex enumeration; statistical and normal: the deviation that seeded Monte Carlo,
+        ``samples`` at ``positions`` positions, finds at the promised yield) and, where it
+        exceeds the limit, re-allocate against a limit tightened by that ratio; at most
+        this many times. Without it the allocation rests on the DLM alone.
+
+    Raises
+    ------
+    AllocationError
+        No cost models or specs, or the specs cannot be met even at the process minima.
+    SolveError
+        IPOPT did not converge.
+    """
+    names = tuple(model.costs)
+    if not names:
+        raise AllocationError("no parameter has a cost model: declare them in [allocation]")
+    chosen = list(model.specs) if specs is None else list(specs)
+    for s in chosen:
+        if s not in model.specs:
+            raise AllocationError(f"unknown spec '{s}' (declared: {', '.join(model.specs) or 'none'})")
+    if not chosen:
+        raise AllocationError("no specification to meet: declare them in [specs]")
+    ratios = _ratios(model, names)
+    lo = np.array([model.costs[n].t_min for n in names])
+    hi = np.array([model.costs[n].t_max for n in names])
+    rows = [_linearise(model, model.specs[s], names) for s in chosen]
+    for r in rows:   # feasibility: the tightest tolerances must meet every spec
+        a = r.achieved(lo, ratios)
+        if np.any(a > r.spec.limit * (1 + 1e-9)):
+            k = int(np.argmax(a))
+            where = "" if r.spec.over is None else f" at {r.spec.over} = {r.values[k]:g}"
+            raise AllocationError(
+                f"spec '{r.spec.name}' cannot be met: even with every tolerance at its process minimum "
+                f"(t_min) it reaches {a[k]:.6g}{where}, above its limit {r.spec.limit:g}"
+                + (" (the parameters that are not allocated already use up the budget)" if (
+                    r.spec.kind == "worst_case" and r.fixed[k] >= r.spec.limit) or (
+                    r.spec.kind != "worst_case" and r.spec.sigma_level * math.sqrt(r.fixed[k]) >= r.spec.limit)
+                   else ""))
+    shapes = tuple((r.spec.kind, len(r.values)) for r in rows)
+    nlp = model.compiled.memo(("allocation", names, shapes), lambda: _NLP(model, names, shapes))
+    # the declared tolerances in the allocated quantity (t = ratio x sigma)
+    declared = np.array([model.parameters[n].sigma * r if model.parameters[n].toleranced else model.costs[n].t_max
+                         for n, r in zip(names, ratios)])
+    limits = {r.spec.name: r.spec.limit for r in rows}     # what the NLP is asked for
+    done = 0
+    while True:
+        t, status = nlp(rows, ratios, lo, hi, np.clip(declared, lo, hi), limits)
+        if status != "Solve_Succeeded":
+            raise SolveError(f"the allocation did not converge: IPOPT returned {status}")
+        # IPOPT meets its constraints to ~1e-8: scale back by the largest common factor that
+        # meets every (asked-for) limit exactly
+        asked = _with_limits(rows, limits)
+        t = np.clip(t, lo, hi)
+        factor = _largest_factor(asked, t, ratios, lo, hi)
+        if factor is not None and factor < 1:
+            t = np.clip(t * factor, lo, hi)
+        if done >= iterations:
+            break
+        tightened = False
+        m = model.with_tolerances(dict(zip(names, t)))     # one model (and compilation) a pass
+        for r in rows:
+            if r.spec.kind == "worst_case":
+                worst = _vertex_worst(m, r)
+            else:   # where the yield is significantly below the promise (the test of verify()),
+                    # the deviation Monte Carlo finds at the promised yield
+                worst = 0.0
+                for j, k in enumerate(_positions(r, positions)):
+                    dev = np.abs(_deviations(m, r, k, samples, (seed, done, j))[0])
+                    _, _, upper = wilson(int(np.count_nonzero(dev <= r.spec.limit)), len(dev))
+                    if upper < _target(r.spec):
+                        worst = max(worst, float(np.quantile(dev, _target(r.spec))))
+            if worst > r.spec.limit * (1 + 1e-9):
+                limits[r.spec.name] *= r.spec.limit / worst
+                tightened = True
+        if not tightened:
+            break
+        done += 1
+    total, costs = _cost(model, names, t)
+    # the baselines meet the same (possibly tightened) limits as the allocation
+    asked = _with_limits(rows, limits)
+    baselines = {
+        "scaled": _baseline(model, names, asked, declared, ratios, lo, hi, "declared tolerances scaled", total),
+        "equal_contribution": _baseline(model, names, asked, _equal_shares(asked, ratios), ratios, lo, hi,
+                                        "equal contributions", total),
+    }
+    declared_cost, _ = _cost(model, names, np.clip(declared, lo, hi))
+    return Allocation(names, dict(zip(names, t.tolist())), total, costs, _spec_report(rows, t, ratios),
+                      status, baselines,
+                      Declared(dict(zip(names, declared.tolist())), declared_cost,
+                               _spec_report(rows, np.clip(declared, lo, hi), ratios)),
+                      done, rows, ratios, dict(limits))
+
+
+def _with_limits(rows, limits) -> list[_Linearised]:
+    """The rows with each spec's limit replaced by ``limits[spec name]``."""
+    return [replace(r, spec=replace(r.spec, limit=limits[r.spec.name])) for r in rows]
+
+
+def _equal_shares(rows, ratios) -> np.ndarray:
+    """Tolerances (up to a common factor) with equal contributions where each parameter matters most."""
+    weights = []
+    for r in rows:
+        g = np.abs(r.g) if r.spec.kind == "worst_case" else np.abs(r.g) / ratios
+        weights.append(np.max(g, axis=0))
+    w = np.max(np.array(weights), axis=0)
+    return np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), 1e6)
+
+
+def _vertex_worst(m, rows: _Linearised) -> float:
+    """The nonlinear worst case of a worst-case spec's output by vertex enumeration at its positions (model m)."""
+    output = rows.spec.output
+    worst = 0.0
+    for v in rows.values:
+        at = None if rows.spec.over is None else {rows.spec.over: float(v)}
+        sol = solve(m, at)
+        vert = vertices(sol)
+        if sum(vert.failed.values()):
+            raise SolveError(f"spec '{rows.spec.name}': {sum(vert.failed.values())} vertices failed to assemble")
+        k = vert.output_names.index(output)
+        worst = max(worst, float(np.nanmax(np.abs(vert.deviations[:, k]))))
+        if m.compiled.blocks:     # the vertices hold each joint on a grid of directions: IPOPT between them
+            for sign in (1.0, -1.0):
+                opt = optimize(sol, outputs=[output], objective="direction", direction=[sign])
+                worst = max(worst, sign * float(opt.deviation[0]))
+    return worst
+
+
+def _positions(rows: _Linearised, positions: int):
+    """The rows (one per position: the first of its directions) a nonlinear check visits."""
+    if rows.spec.over is None:
+        return [0]
+    n = len(rows.values) // rows.stride
+    return [int(k) * rows.stride for k in np.unique(np.linspace(0, n - 1, min(positions, n)).round().astype(int))]
+
+
+def _deviations(m, rows: _Linearised, k: int, samples: int, seed) -> tuple[np.ndarray, dict]:
+    """Monte Carlo deviations of a statistical or normal spec's quantity at position k (model m).
+
+    Normal specs: along the unit normal of the path at that position, as the band's own check
+    (Figure 4.4) measures it. Returns the deviations of the solved samples and the failures.
+    """
+    spec, c = rows.spec, m.compiled
+    at = None if spec.over is None else {spec.over: float(rows.values[k])}
+    ref = solve(m, at)
+    run = monte_carlo(ref, samples=samples, seed=seed, keep_samples=True)
+    if spec.kind == "normal":
+        comps, u = _path_normal(m, spec, sensitivity(ref))
+        return (run.values[:, comps] - run.nominal[comps]) @ u, run.failed
+    k_out = c.index("outputs", spec.output)
+    return run.values[:, k_out] - run.nominal[k_out], run.failed
+
+
+def _target(spec) -> float:
+    """The yield a statistical spec promises: P(|Z| <= n) of a normal variable."""
+    return float(2 * special.ndtr(spec.sigma_level) - 1)
+
+
+def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed: int = 0,
+           positions: int = 10) -> dict[str, VertexCheck | MonteCarloCheck]:
+    """Check an allocation through the nonlinear equations, spec by spec.
+
+    Worst-case specs: vertex enumeration at every position of the spec; passed if
+    the largest deviation is within the limit. Statistical and normal specs: seeded
+    Monte Carlo (at ``positions`` evenly spread positions of a swept spec); the
+    fraction within the limit is compared with the target P(|Z| <= n) of a normal
+    variable at the spec's sigma level; passed if the target lies at or below the
+    upper end of the 95 % Wilson interval of every position (the yield is not
+    significantly below the target). A normal spec measures each sample's deviation
+    along the unit normal of the path at its position, as Figure 4.4's check does.
+    """
+    m = model.with_tolerances(allocation.tolerances)
+    out = {}
+    for rows in allocation.rows:
+        spec = rows.spec
+        if spec.kind == "worst_case":
+            worst = _vertex_worst(m, rows)
+            out[spec.name] = VertexCheck(spec.limit, worst, bool(worst <= spec.limit * (1 + 1e-9)), len(rows.values))
+            continue
+        target = _target(spec)
+        results = []
+        for j, k in enumerate(_positions(rows, positions)):
+            dev, failed = _deviations(m, rows, k, samples, (seed, j))
+            frac, lo, hi = wilson(int(np.count_nonzero(np.abs(dev) <= spec.limit)), len(dev))
+            results.append(PositionCheck(None if spec.over is None else float(rows.values[k]), frac, lo, hi, failed))
+        worst = min(results, key=lambda r: r.inside)
+        passed = bool(all(r.high >= target for r in results) and not any(sum(r.failed.values()) for r in results))
+        out[spec.name] = MonteCarloCheck(samples, seed, target, spec.limit, worst.at, worst.inside,
+                                         (worst.low, worst.high), passed, tuple(results))
+    return out

@@ -1,0 +1,483 @@
+"""Monte Carlo through the nonlinear equations (thesis Section 4.4.2).
+
+Sets of parameters are drawn from their distributions, and every set is
+assembled with the full nonlinear equations (:func:`mechtol.solver.batch.solve_many`:
+batched Newton, every column checked, failures retried by continuation). A
+sample that cannot be assembled, does not converge or lands on another branch
+is counted by kind in ``failed``; it is never dropped silently and never
+returned as a number.
+
+Sampling is reproducible and independent of how the work is split: the
+samples are drawn in fixed blocks of :data:`BLOCK`, block b from its own
+generator ``SeedSequence(seed).spawn(...)[b]``.
+
+Distributions and correlation: see :mod:`mechtol.model.distributions` (a Gaussian
+copula: correlated standard normals mapped through each marginal).
+
+Examples
+--------
+>>> import mechtol
+>>> m = mechtol.Model("stack")
+>>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+>>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+>>> mc = monte_carlo(mechtol.solve(m), samples=20000, seed=1)
+>>> mc.failed["no_assembly"], bool(abs(mc.std[0] - (2 * 0.1**2) ** 0.5) < 0.003)
+(0, True)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ArgumentError
+from ..model.distributions import to_parameters, wilson
+from ..model.model import Model
+from ..solver import dask_backend
+from ..solver.assembly import Solution, Sweep, solution_of
+from ..solver.batch import Reference, solve_stacked
+from ..solver.sampling import check_design, seed_sequence, standard_normals
+from ..tables import html_table
+from .dlm import sensitivity
+from .ellipse import contour_yield
+
+__all__ = ["MonteCarlo", "monte_carlo", "monte_carlo_along", "sample", "BLOCK", "FAILURE_WARNING", "STACK"]
+
+logger = logging.getLogger(__name__)
+
+#: samples are drawn in blocks of this size, each from its own spawned generator
+BLOCK = 8192
+#: a run in which more than this fraction of samples fails says so in a warning
+FAILURE_WARNING = 0.01
+
+
+def _check_samples(samples):
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise ArgumentError(f"samples must be a positive integer, got {samples!r}")
+
+
+def _blocks(samples: int, seed) -> list:
+    """The spawned seed of each block of :data:`BLOCK` samples."""
+    return seed_sequence(seed).spawn(-(-samples // BLOCK))
+
+
+def _sample_block(model, seq, n: int, design: str = "random") -> np.ndarray:
+    """One block's parameter sets (n_parameters x n, internal units), n <= BLOCK.
+
+    A block always draws BLOCK standard normals per parameter, in the sampling ``design``
+    (:mod:`mechtol.solver.sampling`): sample k never depends on how many samples were asked for, nor
+    on how the work is split.
+    """
+    c = model.compiled
+    if not c.draws:
+        return np.repeat(c.nominal[:, None], n, axis=1)
+    # one parameter's BLOCK normals after another (a joint's two after the parameters'): row by row
+    return to_parameters(model, standard_normals(design, seq, c.draws, BLOCK)[:, :n])
+
+
+def sample(model: Model, samples: int, seed: int | tuple[int, ...], sampling: str = "random") -> np.ndarray:
+    """Parameter sets (n_parameters x samples, internal units); exact parameters at their means.
+
+    ``seed`` is an integer or a tuple of integers (a run's seed and a position's index,
+    say): anything :class:`numpy.random.SeedSequence` takes as entropy. Standard
+    normals are drawn parameter by parameter in blocks of :data:`BLOCK`, correlated by
+    the Cholesky factor of the correlation matrix and mapped through each marginal
+    (:func:`mechtol.model.distributions.to_parameter`); ``sampling`` is the design they are drawn in
+    (:mod:`mechtol.solver.sampling`: random, lhs, qmc).
+    """
+    _check_samples(samples)
+    seqs = _blocks(samples, seed)
+    return np.concatenate([_sample_block(model, q, min(BLOCK, samples - b * BLOCK), check_design(sampling)) for b, q in enumerate(seqs)],
+                          axis=1)
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """A Monte Carlo run at one position, declared units.
+
+    Attributes
+    ----------
+    samples : int
+        Parameter sets drawn.
+    solved : int
+        Sets assembled (on the nominal branch).
+    failed : dict
+        Sets that failed, by kind (``not_converged``, ``branch_jump``, ``no_assembly``).
+    recovered : dict
+        Sets that batched Newton missed but continuation from the nominal design
+        reached, by their first-pass kind.
+    output_names : tuple of str
+    nominal : ndarray
+        Outputs of the nominal design.
+    mean, std : ndarray
+        Of the solved samples.
+    covariance : ndarray
+    inside : dict
+        n -> (fraction, low, high): fraction of the solved samples inside the
+        n-sigma contour of the DLM model of ``ellipse_outputs``, with its 95 %
+        Wilson interval.
+    expected : dict
+        n -> the probability the linear model predicts for that contour
+        (chi-square with as many degrees of freedom as ``ellipse_outputs``).
+    ellipse_outputs : tuple of str
+    values : ndarray or None
+        The solved samples' outputs (solved x n_outputs), when asked for.
+    seed : int
+    histograms : dict
+        output -> (edges, counts) over nominal -+ 6 first-order sigmas (kept in constant memory).
+    no_assembly : dict or None
+        Where the samples that cannot be assembled lie (None when every one assembled):
+        ``samples``; ``reached``, the fraction of the way from the nominal design to the
+        sample's own where continuation could go no further (mean, min, max); and per
+        toleranced parameter the failed samples' standardised deviation z = (X - mean)/sigma
+        (``mean_z``, ``sd_z``) and its value where they stopped (``mean_z_reached``): which
+        parameters push the mechanism out of assembly, and where its boundary lies.
+    skewness, kurtosis : ndarray
+        Of each output's solved samples: the moment ratios m3/m2^1.5 and m4/m2^2 (a normal
+        output has 0 and 3), merged block by block.
+    sampling : str
+        The design the samples were drawn in (:mod:`mechtol.solver.sampling`).
+    """
+
+    samples: int
+    solved: int
+    failed: dict
+    recovered: dict
+    output_names: tuple
+    nominal: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    covariance: np.ndarray
+    inside: dict
+    expected: dict
+    ellipse_outputs: tuple
+    seed: int
+    values: np.ndarray | None = field(default=None, repr=False)
+    histograms: dict = field(default_factory=dict, repr=False)
+    no_assembly: dict | None = None
+    skewness: np.ndarray | None = None
+    kurtosis: np.ndarray | None = None
+    sampling: str = "random"
+
+    @property
+    def failure_rate(self) -> float:
+        return 1.0 - self.solved / self.samples
+
+    def _repr_html_(self) -> str:
+        rows = [[o, self.mean[k], self.std[k], None if self.skewness is None else self.skewness[k],
+                 None if self.kurtosis is None else self.kurtosis[k]] for k, o in enumerate(self.output_names)]
+        fails = ", ".join(f"{k} {v}" for k, v in self.failed.items() if v) or "none failed"
+        return html_table(["output", "mean", "std", "skewness", "kurtosis"], rows,
+                          caption=f"Monte Carlo: {self.solved:,} of {self.samples:,} assembled ({fails})")
+
+
+def monte_carlo(solution: Solution | Model, at: Mapping[str, float] | None = None, *, samples: int = 100_000,
+                seed: int | tuple[int, ...] = 0, levels: Sequence[float] = (3.0,),
+                ellipse_outputs: Sequence[str] | None = None, keep_samples: bool = False,
+                retry: bool = True, reference: Solution | None = None,
+                progress: Callable[[int, int, int], None] | None = None,
+                backend: str = "local", scheduler: str | None = None, sampling: str = "random") -> MonteCarlo:
+    """Monte Carlo of the outputs about ``solution``, through the nonlinear equations.
+
+    The samples are drawn, solved and summarised in blocks of :data:`BLOCK`; the
+    blocks' running statistics (mean, co-moments, contour counts, histograms,
+    failures) are merged in block order, so memory stays constant as ``samples``
+    grows (unless ``keep_samples``) and the numbers are the same however the blocks
+    are run: locally, or on a Dask cluster (``backend="dask"``, ``scheduler`` an
+    address, else a local cluster; the ``distributed`` extra).
+
+    Parameters
+    ----------
+    solution : Solution
+        The nominal position: the samples are solved at its inputs, starting from it.
+        (``monte_carlo(model, at)`` and ``reference=`` are the first API's way of saying
+        where; see :func:`mechtol.solver.assembly.solution_of`.)
+    samples : int
+        Number of parameter sets.
+    seed : int or tuple of int
+        The same seed gives the same numbers.
+    levels : sequence of float
+        Sigma levels n whose contours are counted (``inside``).
+    ellipse_outputs : sequence of str, optional
+        Outputs whose joint DLM model defines the contours; default: the first
+        vector output (a point), else all outputs.
+    keep_samples : bool
+        Keep the outputs of every solved sample (for plots).
+    retry : bool
+        Retry failed samples by continuation from the nominal design.
+    progress : callable, optional
+        Called as ``progress(done, total, failed)`` after each block.
+    sampling : {"random", "lhs", "qmc"}
+        The design of each block's draws (:mod:`mechtol.solver.sampling`): independent, a Latin
+        hypercube, or a scrambled Sobol sequence.
+    """
+    _check_samples(samples)
+    check_design(sampling)
+    ref = solution_of(solution, at, reference=reference)
+    return _run([ref], [seed], samples, levels, ellipse_outputs, keep_samples, retry, progress, backend,
+                scheduler, sampling)[0]
+
+
+def monte_carlo_along(sweep: Sweep, positions: Sequence[int] | None = None, *, samples: int = 20_000,
+                      seed: int = 0, levels: Sequence[float] = (3.0,), ellipse_outputs: Sequence[str] | None = None,
+                      keep_samples: bool = False, retry: bool = True,
+                      progress: Callable[[int, int, int], None] | None = None, backend: str = "local",
+                      scheduler: str | None = None, sampling: str = "random") -> list[MonteCarlo]:
+    """Monte Carlo at several positions of a sweep (all of them by default), in the same batched calls.
+
+    The samples of every position are stacked into the same compiled calls, each column solved
+    about its own position; position j (the j-th of ``positions``) is seeded (seed, j), so its
+    numbers are those of ``monte_carlo(sweep.solution(k), seed=(seed, j))``. On Dask
+    (``backend="dask"``) the positions are distributed as well as the blocks. ``progress`` is
+    called as ``progress(done, total, failed)`` over all positions' samples.
+    """
+    _check_samples(samples)
+    check_design(sampling)
+    positions = range(len(sweep)) if positions is None else [int(k) for k in positions]
+    refs = [sweep.solution(k) for k in positions]
+    return _run(refs, [(seed, j) for j in range(len(refs))], samples, levels, ellipse_outputs, keep_samples, retry,
+                progress, backend, scheduler, sampling)
+
+
+#: Monte Carlo solves at most this many blocks (of positions, or of one position) in one batch
+STACK = 8
+
+
+def _run(refs, seeds, samples, levels, ellipse_outputs, keep_samples, retry, progress, backend, scheduler,
+         sampling="random"):
+    """Monte Carlo at each of ``refs`` (solutions of one model), position j seeded seeds[j]."""
+    model = refs[0].model
+    c = model.compiled
+    names = model.default_outputs(ellipse_outputs)
+    idx = [c.index("outputs", n) for n in names]
+    plans = [_plan(ref, idx, levels, retry, keep_samples, sampling) for ref in refs]
+    context = _Context(refs, [Reference.of(ref) for ref in refs], plans)
+    seqs = [_blocks(samples, s) for s in seeds]
+    sizes = [min(BLOCK, samples - b * BLOCK) for b in range(len(seqs[0]))]
+    # work items (position, block), block by block; a batch stacks STACK of them
+    items = [(j, b, seqs[j][b], sizes[b]) for b in range(len(sizes)) for j in range(len(refs))]
+    batches = [items[k:k + STACK] for k in range(0, len(items), STACK)]
+    total = samples * len(refs)
+    if backend == "local":
+        parts, done, failed = [], 0, 0
+        for batch in batches:
+            part = _solve_items(context, batch)
+            parts.append(part)
+            done += sum(n for *_, n in batch)
+            failed += sum(n for *_, n in batch) - sum(st.n for st in part)
+            if progress is not None:
+                progress(done, total, failed)
+    elif backend == "dask":
+        parts = dask_backend.map_tasks(_solve_items, context, batches, scheduler=scheduler, progress=progress,
+                                       total=total, size=lambda batch: sum(n for *_, n in batch),
+                                       solved=lambda part: sum(st.n for st in part))
+    else:
+        raise ArgumentError(f"unknown backend {backend!r} (local or dask)")
+    stats = [[] for _ in refs]
+    for batch, part in zip(batches, parts):
+        for (j, *_), st in zip(batch, part):
+            stats[j].append(st)          # block order within each position
+    return [_summary(ref, plan, st, samples, seed, names, idx, len(refs) > 1)
+            for ref, plan, st, seed in zip(refs, plans, stats, seeds)]
+
+
+@dataclass(frozen=True)
+class _Context:
+    """What every batch of a run needs, sent once to each worker: the positions' solutions,
+    their batch references and what to summarise."""
+
+    refs: list
+    references: list
+    plans: list
+
+
+def _solve_items(context: _Context, items) -> list:
+    """Sample, solve (stacked in one batch) and summarise work items (position, block, seed, n)."""
+    model = context.refs[0].model
+    c = model.compiled
+    X = [_sample_block(model, seq, n, context.plans[0].design) for _, _, seq, n in items]
+    results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)],
+                            retry=context.plans[0].retry)
+    return [_block(context.refs[j], context.plans[j], r, Xj) for (j, *_), r, Xj in zip(items, results, X)]
+
+
+def _plan(ref, idx, levels, retry, keep, design="random") -> _Plan:
+    c = ref.compiled
+    sens = sensitivity(ref)
+    nominal = ref.y / c.y_scale
+    return _Plan(tuple(float(n) for n in levels), idx, nominal, sens.covariance[np.ix_(idx, idx)],
+                 _bins(nominal, sens.rss), retry, keep, design)
+
+
+def _summary(ref, plan, stats, samples, seed, names, idx, say_where) -> MonteCarlo:
+    c = ref.compiled
+    total = stats[0]
+    for st in stats[1:]:        # in block order: the same numbers however the blocks were run
+        total = total.merge(st)
+    solved = total.n
+    if samples - solved > FAILURE_WARNING * samples:
+        logger.warning("Monte Carlo: %d of %d samples (%.1f %%) failed%s: %s", samples - solved, samples,
+                       100 * (samples - solved) / samples,
+                       f" at {c.format_at(ref.q)}" if say_where else "",
+                       ", ".join(f"{k} {v}" for k, v in total.failed.items() if v))
+    inside, expected = {}, {}
+    for k, n in enumerate(plan.levels):
+        expected[n] = contour_yield(n, len(idx))
+        inside[n] = (wilson(int(total.inside[k]), solved) if plan.inverse is not None
+                     else (float("nan"), float("nan"), float("nan")))
+    nominal = plan.nominal
+    if solved > 1:
+        cov = total.M2 / (solved - 1)
+        mean = total.mean
+    else:
+        cov = np.full((len(nominal), len(nominal)), np.nan)
+        mean = total.mean if solved else np.full(len(nominal), np.nan)
+    hist = {o: (plan.edges[k], total.hist[k]) for k, o in enumerate(c.output_names) if plan.edges[k] is not None}
+    with np.errstate(invalid="ignore", divide="ignore"):
+        m2 = np.diag(total.M2) / solved if solved else np.full(len(nominal), np.nan)
+        skewness = np.where(m2 > 0, (total.M3 / max(solved, 1)) / m2**1.5, np.nan)
+        kurtosis = np.where(m2 > 0, (total.M4 / max(solved, 1)) / m2**2, np.nan)
+    return MonteCarlo(samples, solved, total.failed, total.recovered, c.output_names, nominal, mean,
+                      np.sqrt(np.diag(cov)), cov, inside, expected, names, seed,
+                      np.concatenate(total.values) if plan.keep else None, hist, total.boundary.summary(c),
+                      skewness, kurtosis, plan.design)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """What every block computes (the same for every block of a run)."""
+
+    levels: tuple
+    idx: list
+    nominal: np.ndarray
+    V: np.ndarray
+    edges: list
+    retry: bool
+    keep: bool
+    design: str = "random"
+
+    @property
+    def inverse(self):
+        try:
+            return np.linalg.inv(self.V)
+        except np.linalg.LinAlgError:
+            return None
+
+
+def _histogram(values, edges) -> np.ndarray:
+    """Counts of ``values`` in the bins of the uniform ``edges``: numpy's linear binning (the same
+    counts as searching the edges, faster), unless the range is too narrow for finite bins (an
+    output whose first-order sigma is round-off), where the edges are searched."""
+    if np.all(np.diff(edges) > 0):
+        return np.histogram(values, bins=len(edges) - 1, range=(edges[0], edges[-1]))[0]
+    return np.histogram(values, bins=edges)[0]
+
+
+def _bins(nominal, rss, count: int = 121):
+    """Histogram edges of each output: nominal -+ 6 first-order sigmas (None where sigma is 0)."""
+    return [np.linspace(y - 6 * s, y + 6 * s, count) if s > 0 else None for y, s in zip(nominal, rss)]
+
+
+@dataclass(frozen=True)
+class _Boundary:
+    """Running sums over the samples that cannot be assembled: their standardised deviations
+    z, z^2, z where they stopped, and the fraction s of the way they got."""
+
+    n: int
+    z: np.ndarray
+    z2: np.ndarray
+    z_reached: np.ndarray
+    s: float
+    s_min: float
+    s_max: float
+
+    @classmethod
+    def of(cls, c, ref_X, X, reached) -> _Boundary:
+        """Of the columns X whose continuation stopped at the fractions ``reached`` (not NaN)."""
+        stuck = ~np.isnan(reached)
+        k = c.varied
+        if not stuck.any():
+            return cls(0, np.zeros(k.size), np.zeros(k.size), np.zeros(k.size), 0.0, math.inf, -math.inf)
+        mean, sd = c.nominal[k, None], c.sigma[k, None]
+        z = (X[k][:, stuck] - mean) / sd
+        s = reached[stuck]
+        z_reached = (ref_X[k, None] + s * (X[k][:, stuck] - ref_X[k, None]) - mean) / sd
+        return cls(int(stuck.sum()), z.sum(axis=1), (z * z).sum(axis=1), z_reached.sum(axis=1), float(s.sum()),
+                   float(s.min()) if s.size else math.inf, float(s.max()) if s.size else -math.inf)
+
+    def merge(self, other: _Boundary) -> _Boundary:
+        return _Boundary(self.n + other.n, self.z + other.z, self.z2 + other.z2, self.z_reached + other.z_reached,
+                         self.s + other.s, min(self.s_min, other.s_min), max(self.s_max, other.s_max))
+
+    def summary(self, c) -> dict | None:
+        if not self.n:
+            return None
+        mean = self.z / self.n
+        sd = np.sqrt(np.maximum(self.z2 / self.n - mean**2, 0.0) * self.n / max(self.n - 1, 1))
+        names = [c.parameter_names[k] for k in c.varied]
+        return {"samples": self.n, "reached": {"mean": self.s / self.n, "min": self.s_min, "max": self.s_max},
+                "parameters": {name: {"mean_z": float(m), "sd_z": float(d), "mean_z_reached": float(r / self.n)}
+                               for name, m, d, r in zip(names, mean, sd, self.z_reached)}}
+
+
+@dataclass(frozen=True)
+class _Stats:
+    """Running statistics of some samples: mergeable (Chan et al.) in a fixed order."""
+
+    n: int
+    mean: np.ndarray
+    M2: np.ndarray
+    M3: np.ndarray              # each output's third and fourth central sums (Pebay, 2008)
+    M4: np.ndarray
+    inside: np.ndarray
+    hist: list
+    failed: dict
+    recovered: dict
+    values: list
+    boundary: _Boundary
+
+    def merge(self, other: _Stats) -> _Stats:
+        n = self.n + other.n
+        if n == 0:
+            mean, M2, M3, M4 = self.mean, self.M2, self.M3, self.M4
+        else:
+            a, b = self.n, other.n
+            delta = other.mean - self.mean
+            mean = self.mean + delta * (b / n)
+            M2 = self.M2 + other.M2 + np.outer(delta, delta) * (a * b / n)
+            m2a, m2b = np.diag(self.M2), np.diag(other.M2)
+            M3 = (self.M3 + other.M3 + delta**3 * a * b * (a - b) / n**2
+                  + 3 * delta * (a * m2b - b * m2a) / n)
+            M4 = (self.M4 + other.M4 + delta**4 * a * b * (a * a - a * b + b * b) / n**3
+                  + 6 * delta**2 * (a * a * m2b + b * b * m2a) / n**2 + 4 * delta * (a * other.M3 - b * self.M3) / n)
+        return _Stats(n, mean, M2, M3, M4, self.inside + other.inside,
+                      [None if a is None else a + b for a, b in zip(self.hist, other.hist)],
+                      {k: self.failed[k] + other.failed[k] for k in self.failed},
+                      {k: self.recovered[k] + other.recovered[k] for k in self.recovered},
+                      self.values + other.values, self.boundary.merge(other.boundary))
+
+
+def _block(ref, plan: _Plan, result, X) -> _Stats:
+    """The running statistics of one block's solved columns (``result`` of the columns ``X``)."""
+    c = ref.compiled
+    ok = result.ok
+    y = (result.y if ok.all() else result.y[:, ok]).T / c.y_scale      # (solved, n_outputs)
+    k = len(y)
+    mean = y.mean(axis=0) if k else np.zeros(len(plan.nominal))
+    d = y - mean
+    M2 = d.T @ d
+    d2 = d * d                       # products, not d**3 and d**4: numpy's pow is 2x slower
+    M3, M4 = (d2 * d).sum(axis=0), (d2 * d2).sum(axis=0)
+    inverse = plan.inverse
+    inside = np.zeros(len(plan.levels), dtype=np.int64)
+    if inverse is not None and k:
+        e = y[:, plan.idx] - plan.nominal[plan.idx]
+        m2 = np.einsum("ki,ij,kj->k", e, inverse, e)
+        inside = np.array([np.count_nonzero(m2 <= lv * lv) for lv in plan.levels], dtype=np.int64)
+    hist = [None if edges is None else _histogram(y[:, j], edges) for j, edges in enumerate(plan.edges)]
+    return _Stats(k, mean, M2, M3, M4, inside, hist, result.failed(), dict(result.retried), [y] if plan.keep else [],
+                  _Boundary.of(c, ref.X, X, result.reached))

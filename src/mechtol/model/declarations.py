@@ -1,0 +1,271 @@
+"""The declarations a problem is made of: frozen records, in declared units.
+
+:class:`~mechtol.model.model.Model` checks and collects them; the compiled graph
+(:mod:`mechtol.model.compiled`) reads them. ``unit = "deg"`` is the one unit that
+converts (:func:`unit_scale`): inside the graph every angle is in radians; other
+unit strings are labels for reports.
+
+>>> unit_scale("deg") == math.pi / 180, unit_scale("mm")
+(True, 1.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi
+import numpy as np
+
+from ..errors import ProblemError
+from .spatial import is_spatial
+
+__all__ = ["Parameter", "Input", "Unknown", "Output", "Loop", "Equation", "Cost", "Spec", "Clearance", "Feature",
+           "DesignSpec",
+           "COST_MODELS", "SPEC_KINDS", "CLEARANCE_MODELS", "FEATURE_KINDS", "unit_scale"]
+
+_ANGLE_UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
+_NOT_UNITS = {"degree", "degrees", "radian", "radians", "°"}
+
+
+def unit_scale(unit: str | None) -> float:
+    """Factor from a value in ``unit`` to mechtol's internal unit (1 except for "deg")."""
+    if unit is None:
+        return 1.0
+    if not isinstance(unit, str) or not unit.strip():
+        raise ProblemError(f"unit must be a non-empty string, got {unit!r}")
+    if unit.lower() in _NOT_UNITS:
+        raise ProblemError(f"unit '{unit}': write unit = \"deg\" (or \"rad\")")
+    return _ANGLE_UNITS.get(unit, 1.0)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A design variable X_j. Values are in the declared ``unit``.
+
+    ``tol`` is the symmetric tolerance (+-tol about the mean) and ``sigma`` the
+    standard deviation of the distribution; both are 0 for an exact parameter.
+    ``shift`` moves the mean from the nominal value (an asymmetric tolerance is a
+    shifted mean); ``parent`` is the sigma of the normal a truncated normal is cut from.
+    """
+
+    name: str
+    nominal: float
+    tol: float = 0.0
+    sigma: float = 0.0
+    distribution: str = "normal"
+    unit: str | None = None
+    shift: float = 0.0
+    parent: float | None = None
+
+    @property
+    def toleranced(self) -> bool:
+        return self.sigma > 0
+
+    @property
+    def mean(self) -> float:
+        """The mean of the distribution: the nominal value plus its shift."""
+        return self.nominal + self.shift
+
+
+@dataclass(frozen=True)
+class Input:
+    """A driven input q: ``value`` for single analyses, ``sweep = (start, stop, count)``."""
+
+    name: str
+    value: float
+    unit: str | None = None
+    sweep: tuple[float, float, int] | None = None
+
+    def sweep_values(self) -> np.ndarray:
+        """The swept values (declared unit), ends included."""
+        if self.sweep is None:
+            raise ProblemError(f"input '{self.name}' has no sweep", table="inputs", key=self.name)
+        start, stop, count = self.sweep
+        return np.linspace(start, stop, count)
+
+
+@dataclass(frozen=True)
+class Unknown:
+    """A dependent unknown U_k with the guess the nominal solve starts from."""
+
+    name: str
+    guess: float
+    unit: str | None = None
+
+
+@dataclass(frozen=True)
+class Output:
+    """A scalar output (``expr``), a planar vector output (``vector`` terms -> .x, .y), or one
+    built as a CasADi expression by an extension (``extension``: its index, see :meth:`Model.extend`)."""
+
+    name: str
+    expr: str | float | None = None
+    vector: tuple[str, ...] | None = None
+    unit: str | None = None
+    extension: int | None = None
+    lsl: float | None = None
+    usl: float | None = None
+
+    @property
+    def spatial(self) -> bool:
+        """A vector output with a spatial term (:mod:`mechtol.model.spatial`): three components."""
+        return self.vector is not None and any(is_spatial(t) for t in self.vector)
+
+    @property
+    def components(self) -> tuple[str, ...]:
+        if self.vector is None:
+            return (self.name,)
+        return tuple(f"{self.name}.{axis}" for axis in ("xyz" if self.spatial else "xy"))
+
+
+#: cost-tolerance models: name -> the coefficients it needs (a always; b; and k or m)
+COST_MODELS = {"reciprocal": ("a", "b"), "power": ("a", "b", "k"), "exponential": ("a", "b", "m")}
+#: specification kinds
+SPEC_KINDS = ("worst_case", "statistical", "normal")
+
+
+@dataclass(frozen=True)
+class Cost:
+    """The manufacturing cost of a parameter's tolerance t (declared units), for allocation.
+
+    ``reciprocal``: a + b/t; ``power``: a + b/t^k; ``exponential``: a + b exp(-m t);
+    t is kept within [t_min, t_max]. ``ratio`` is tol/sigma for that process (3: a 3-sigma
+    process; default: the parameter's own, or its distribution's).
+    """
+
+    parameter: str
+    model: str
+    a: float
+    b: float
+    k: float | None
+    m: float | None
+    t_min: float
+    t_max: float
+    ratio: float | None = None
+
+    def __call__(self, t):
+        if self.model == "reciprocal":
+            return self.a + self.b / t
+        if self.model == "power":
+            return self.a + self.b / t**self.k
+        return self.a + self.b * casadi.exp(-self.m * t)   # numbers and SX alike
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A specification the allocated tolerances must meet.
+
+    ``worst_case``: sum_j |S_ij| t_j <= limit for ``output``; ``statistical``:
+    n sqrt(sum_j (S_ij t_j / k_j)^2) <= limit; ``normal``: the n-sigma maximum normal
+    error of the path of ``point`` (a vector output) <= limit. ``over``: an input whose
+    whole sweep must satisfy it (None: the input's declared value only).
+    """
+
+    name: str
+    kind: str
+    limit: float
+    output: str | None = None
+    point: str | None = None
+    sigma_level: float = 3.0
+    over: str | None = None
+
+
+@dataclass(frozen=True)
+class Loop:
+    """A closed vector loop: its terms sum to zero, two equations (x, y) or, with a spatial term,
+    three (x, y, z); ``rotations`` (spatial): the rotations met going round it, whose product is
+    the identity, three more (rx, ry, rz). See :mod:`mechtol.model.spatial`."""
+
+    name: str
+    vectors: tuple[str, ...]
+    rotations: tuple[str, ...] = ()
+
+    @property
+    def spatial(self) -> bool:
+        return any(is_spatial(t) for t in self.vectors)
+
+    @property
+    def equation_names(self) -> tuple[str, ...]:
+        axes = "xyz" if self.spatial else ("xy" if self.vectors else "")
+        return tuple(f"{self.name}.{a}" for a in axes) + tuple(f"{self.name}.r{a}" for a in "xyz" if self.rotations)
+
+
+@dataclass(frozen=True)
+class Equation:
+    """A scalar equation, ``"expr"`` (= 0) or ``"lhs = rhs"``."""
+
+    name: str
+    expr: str | float
+
+
+#: how the pin of a clearance joint sits in its hole (see :class:`Clearance`)
+CLEARANCE_MODELS = ("random", "force", "free")
+#: GD&T zones a feature may have (see :class:`Feature`)
+FEATURE_KINDS = ("position", "flatness", "profile")
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """A revolute joint with play (thesis Section 2.3): the pin's centre lies a vector v from the
+    hole's, of length r <= c, c = (hole - pin) / 2 (the diameters, parameters) or ``radial``.
+
+    ``model``: ``random`` (the pin touches the hole, r = c, at a direction uniform on the circle;
+    first order: E[v] = 0, Cov(v) = E[c^2]/2 I), ``free`` (r <= c, anywhere: the worst case takes the
+    direction where it hurts; statistics as ``random``), or ``force`` (the pin bears on the hole in
+    the direction of ``reaction``, the force the pin exerts on the hole, which the model's own
+    equilibrium determines: the direction is then an unknown, ``NAME.phi``). A loop or a vector
+    output through the joint names it as a vector term, ``"NAME"`` (v) or ``"-NAME"``.
+    """
+
+    name: str
+    model: str
+    pin: str | None = None
+    hole: str | None = None
+    radial: str | float | None = None
+    reaction: tuple[str, str] | None = None
+
+    @property
+    def planar(self) -> bool:
+        """Its vector is a random 2-D block of X (not an unknown of the system)."""
+        return self.model != "force"
+
+
+@dataclass(frozen=True)
+class Feature:
+    """A geometric tolerance zone of a feature (ASME Y14.5 names), after Chase, Gao, Magleby and
+    Sorensen (1996): the feature's variation enters the vector loops as a small translation.
+
+    ``position``: the feature (a pivot, a hole's axis) lies a 2-D vector from its true position,
+    within the zone's diameter ``zone``: uniform in the disc, or normal with 3 sigma at its edge
+    (``distribution``). ``flatness`` / ``profile``: a surface lies an offset along its normal (the
+    angle ``normal``, an expression) within +-zone/2; the offset is the parameter NAME. A loop or a
+    vector output through the feature names it as a vector term, ``"NAME"`` or ``"-NAME"``.
+    """
+
+    name: str
+    kind: str
+    zone: float
+    distribution: str = "uniform"
+    normal: str | float | None = None
+
+
+#: what mechtol design can lower (see :class:`DesignSpec`)
+DESIGN_OBJECTIVES = ("max_normal_error", "mean_normal_error", "allocation_cost")
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """What :func:`design` optimises (declared units): ``variables`` name -> (lo, hi); the
+    ``objective`` (one of :data:`DESIGN_OBJECTIVES`) of the point ``point`` over the input ``over``
+    (its declared sweep) at ``sigma_level``; the path constraint (``within`` of today's path at
+    the input values ``at``); the toggle ``margin``."""
+
+    variables: dict
+    objective: str = "max_normal_error"
+    point: str | None = None
+    over: str | None = None
+    sigma_level: float = 3.0
+    within: float | None = None
+    at: tuple = ()
+    margin: float = 0.25

@@ -1,0 +1,289 @@
+"""Problem files (TOML, format v1) into a :class:`~mechtol.model.model.Model`.
+
+The format is a contract: files that load today keep loading. It is described
+in full in ``docs/problem-format.md``; in short::
+
+    [problem]      name, length_unit, description
+    [parameters]   X: r1 = 2.2735 (exact) or r1 = { nominal, tol, sigma, distribution, unit }
+    [inputs]       q: theta6 = { value, unit, sweep = [start, stop, count] }
+    [unknowns]     U: theta2 = { guess, unit } (or a bare guess)
+    [derived]      name = "expression"
+    [[loop]]       name, vectors = ["r2 @ theta2", ..., "-r1 @ 0"]   (2 equations; 3 if spatial:
+                   "L @ rz(a) ry(b)", "[x, y, z]"), rotations = ["rz(a)", ...] (3 more)
+    [equations]    name = "expr" (= 0) or "lhs = rhs"
+    [outputs]      y = "expr" | { expr, unit } | { vector = ["MAG @ ANGLE", ...] }
+    [correlation]  pairs = [["r1", "r2", 0.3], ...]
+    [allocation]   r1 = { cost = "reciprocal", a, b, t_min, t_max }  (tolerance allocation)
+    [specs]        name = { type = "worst_case" | "statistical" | "normal", output | point, limit, ... }
+    [clearances]   J = { pin = "d_pin", hole = "d_hole" (or radial = c), model = "random" | "free" | "force",
+                         reaction = ["Fx", "Fy"] (force) }     a loop or vector output names "J" or "-J"
+    [features]     P = { position = t | flatness = t | profile = t, distribution, normal = "angle" }
+    [model_form]   gamma = [lo, hi]   an exact model constant's bounds, reported apart from the fab
+    [design]       variables = { r1 = [lo, hi] }, objective, point, over, within, at, margin (mechtol design)
+
+Every error is a :class:`~mechtol.errors.ProblemError` naming the file, the
+table and the key, with a hint where one is obvious.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from ..errors import ProblemError, did_you_mean
+from .declarations import DesignSpec
+from .model import Model
+
+__all__ = ["load", "loads", "TABLES"]
+
+#: table -> allowed keys of its entries (None: entries are free names)
+TABLES = {
+    "problem": ("name", "length_unit", "description"),
+    "parameters": None,
+    "inputs": None,
+    "unknowns": None,
+    "derived": None,
+    "loop": ("name", "vectors", "rotations"),
+    "equations": None,
+    "outputs": None,
+    "allocation": None,
+    "specs": None,
+    "correlation": ("pairs",),
+    "clearances": None,
+    "features": None,
+    "model_form": None,
+    "design": ("variables", "objective", "point", "over", "sigma_level", "within", "at", "margin"),
+}
+_ENTRY_KEYS = {
+    "parameters": ("nominal", "tol", "sigma", "distribution", "unit", "shift", "tol_minus", "tol_plus",
+                   "cp", "cpk"),
+    "inputs": ("value", "unit", "sweep"),
+    "unknowns": ("guess", "unit"),
+    "outputs": ("expr", "vector", "unit", "lsl", "usl"),
+    "allocation": ("cost", "a", "b", "k", "m", "t_min", "t_max", "ratio"),
+    "specs": ("type", "output", "point", "limit", "sigma_level", "over"),
+    "clearances": ("pin", "hole", "radial", "model", "reaction"),
+    "features": ("position", "flatness", "profile", "distribution", "normal"),
+}
+
+
+def load(path: str | os.PathLike) -> Model:
+    """Load a problem file into a checked :class:`Model`.
+
+    Examples
+    --------
+    >>> from mechtol import load
+    >>> model = load("problems/fourbar_fig41.toml")          # doctest: +SKIP
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as err:
+        raise ProblemError(f"cannot read the problem file: {err.strerror}", source=str(path)) from None
+    except UnicodeDecodeError as err:
+        raise ProblemError(f"not UTF-8 text: {err.reason} at byte {err.start}", source=str(path)) from None
+    return loads(text, source=str(path), default_name=path.stem)
+
+
+def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed") -> Model:
+    """Load a problem from TOML text; see :func:`load`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ProblemError(f"not valid TOML: {err}", source=source) from None
+    try:
+        model = _build(data, source, default_name)
+        return model.check()
+    except ProblemError as err:
+        raise err.locate(source=source)
+
+
+def _table(data: Mapping, name: str):
+    value = data.get(name, [] if name == "loop" else {})
+    if name == "loop":
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise ProblemError("loops are written as [[loop]] tables", table="loop")
+        return value
+    if not isinstance(value, dict):
+        raise ProblemError(f"[{name}] must be a table, got {type(value).__name__}", table=name)
+    return value
+
+
+def _entry(table: str, name: str, value, scalar_key: str):
+    """An entry is a bare value (meaning ``{scalar_key = value}``) or a table of known keys."""
+    if not isinstance(value, dict):
+        return {scalar_key: value}
+    _check_keys(value, _ENTRY_KEYS[table], table, f"{name}.")
+    return value
+
+
+def _check_keys(mapping, allowed, table: str, prefix: str = ""):
+    """Every key of ``mapping`` is one of ``allowed``; else a ProblemError at table.prefix+key."""
+    for key in mapping:
+        if key not in allowed:
+            raise ProblemError(f"unknown key '{key}' (allowed: {', '.join(allowed)})",
+                               table=table, key=f"{prefix}{key}", hint=did_you_mean(key, allowed))
+
+
+def _build(data: Mapping, source: str, default_name: str) -> Model:
+    for name in data:
+        if name not in TABLES:
+            raise ProblemError(f"unknown table [{name}] (known: {', '.join(TABLES)})",
+                               hint=did_you_mean(name, TABLES))
+    head = _table(data, "problem")
+    _check_keys(head, TABLES["problem"], "problem")
+    for key in head:
+        if not isinstance(head[key], str):
+            raise ProblemError("must be a string", table="problem", key=key)
+    model = Model(head.get("name", default_name), length_unit=head.get("length_unit"),
+                  description=head.get("description"), source=source)
+
+    for name, value in _table(data, "parameters").items():
+        if isinstance(value, str):
+            raise ProblemError("a parameter is a number or a table {nominal, tol, sigma, ...}; "
+                               "put expressions in [derived]", table="parameters", key=name)
+        e = _entry("parameters", name, value, "nominal")
+        if "nominal" not in e:
+            raise ProblemError("missing 'nominal'", table="parameters", key=name)
+        model.parameter(name, e["nominal"], tol=e.get("tol"), sigma=e.get("sigma"),
+                        distribution=e.get("distribution", "normal"), unit=e.get("unit"), shift=e.get("shift"),
+                        tol_minus=e.get("tol_minus"), tol_plus=e.get("tol_plus"), cp=e.get("cp"),
+                        cpk=e.get("cpk"))
+        if e.get("distribution") is not None and not any(k in e for k in ("tol", "sigma", "tol_minus")):
+            raise ProblemError("a distribution needs 'tol' or 'sigma'", table="parameters", key=name)
+
+    for name, value in _table(data, "inputs").items():
+        e = _entry("inputs", name, value, "value")
+        model.input(name, e.get("value"), unit=e.get("unit"), sweep=e.get("sweep"))
+
+    for name, value in _table(data, "unknowns").items():
+        e = _entry("unknowns", name, value, "guess")
+        if "guess" not in e:
+            raise ProblemError("missing 'guess' (the starting value of the nominal solve)",
+                               table="unknowns", key=name)
+        model.unknown(name, e["guess"], unit=e.get("unit"))
+
+    for name, value in _table(data, "derived").items():
+        _expression(value, "derived", name)
+        model.derived(name, value)
+
+    for name, value in _table(data, "model_form").items():
+        if not (isinstance(value, list) and len(value) == 2):
+            raise ProblemError("a model-form constant's bounds are [lo, hi]", table="model_form", key=name)
+        model.model_form(name, value[0], value[1])
+
+    for name, value in _table(data, "clearances").items():
+        if not isinstance(value, dict):
+            raise ProblemError('a clearance is a table {pin = "d_pin", hole = "d_hole", model = "random"} '
+                               "(or {radial = c, ...})", table="clearances", key=name)
+        e = _entry("clearances", name, value, "model")
+        model.clearance(name, pin=e.get("pin"), hole=e.get("hole"), radial=e.get("radial"),
+                        model=e.get("model", "random"), reaction=e.get("reaction"))
+
+    for name, value in _table(data, "features").items():
+        if not isinstance(value, dict):
+            raise ProblemError("a feature is a table {position = t} (or flatness, profile = t, normal = angle)",
+                               table="features", key=name)
+        e = _entry("features", name, value, "position")
+        kinds = [k for k in ("position", "flatness", "profile") if k in e]
+        if len(kinds) != 1:
+            raise ProblemError("give one zone: position = t, flatness = t or profile = t (t its width)",
+                               table="features", key=name)
+        model.feature(name, kinds[0], e[kinds[0]], distribution=e.get("distribution", "uniform"),
+                      normal=e.get("normal"))
+
+    for k, lp in enumerate(_table(data, "loop")):
+        label = str(lp.get("name", f"loop{k + 1}"))
+        _check_keys(lp, TABLES["loop"], "loop", f"{label}.")
+        if "vectors" not in lp and "rotations" not in lp:
+            raise ProblemError("missing 'vectors'", table="loop", key=label)
+        model.loop(lp.get("vectors", []), name=lp.get("name", f"loop{k + 1}"), rotations=lp.get("rotations"))
+
+    for name, value in _table(data, "equations").items():
+        _expression(value, "equations", name)
+        model.equation(value, name=name)
+
+    for name, value in _table(data, "outputs").items():
+        if not isinstance(value, dict):
+            _expression(value, "outputs", name)
+        e = _entry("outputs", name, value, "expr")
+        model.output(name, e.get("expr"), vector=e.get("vector"), unit=e.get("unit"), lsl=e.get("lsl"),
+                     usl=e.get("usl"))
+
+    corr = _table(data, "correlation")
+    _check_keys(corr, ["pairs"], "correlation")
+    pairs = corr.get("pairs", [])
+    if not isinstance(pairs, list):
+        raise ProblemError("pairs = [[\"a\", \"b\", rho], ...]", table="correlation", key="pairs")
+    for k, pair in enumerate(pairs):
+        if not (isinstance(pair, list) and len(pair) == 3 and all(isinstance(x, str) for x in pair[:2])):
+            raise ProblemError(f"pair {k + 1}: write [\"a\", \"b\", rho], got {pair!r}", table="correlation",
+                               key="pairs")
+        model.correlate(pair[0], pair[1], pair[2])
+
+    for name, value in _table(data, "allocation").items():
+        if not isinstance(value, dict):
+            raise ProblemError("an allocation entry is a table {cost, a, b, ..., t_min, t_max}",
+                               table="allocation", key=name)
+        e = _entry("allocation", name, value, "cost")
+        for key in ("t_min", "t_max"):
+            if key not in e:
+                raise ProblemError(f"missing '{key}' (the process limits of the tolerance)",
+                                   table="allocation", key=name)
+        model.cost(name, e.get("cost", "reciprocal"), a=e.get("a", 0.0), b=e.get("b", 1.0), k=e.get("k"),
+                   m=e.get("m"), t_min=e["t_min"], t_max=e["t_max"], ratio=e.get("ratio"))
+
+    for name, value in _table(data, "specs").items():
+        if not isinstance(value, dict):
+            raise ProblemError("a spec is a table {type, output or point, limit, ...}", table="specs", key=name)
+        e = _entry("specs", name, value, "type")
+        for key in ("type", "limit"):
+            if key not in e:
+                raise ProblemError(f"missing '{key}'", table="specs", key=name)
+        model.spec(name, e["type"], limit=e["limit"], output=e.get("output"), point=e.get("point"),
+                   sigma_level=e.get("sigma_level", 3.0), over=e.get("over"))
+
+    if "design" in data:       # last: it names parameters, inputs and outputs
+        spec = _design(_table(data, "design"))
+        model.check_design(spec)
+        model.design_spec = spec
+    return model
+
+
+def _expression(value, table: str, key: str):
+    if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+        raise ProblemError(f"expected an expression (a string), got {value!r}", table=table, key=key)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ProblemError(f"expected a finite number, got {value}", table=table, key=key)
+
+
+def _design(table: Mapping) -> DesignSpec:
+    """A :class:`DesignSpec` from a problem file's ``[design]`` table (checked)."""
+    allowed = ("variables", "objective", "point", "over", "sigma_level", "within", "at", "margin")
+    for key in table:
+        if key not in allowed:
+            raise ProblemError(f"unknown key '{key}' (allowed: {', '.join(allowed)})", table="design", key=key)
+    variables = table.get("variables")
+    if not isinstance(variables, Mapping) or not variables:
+        raise ProblemError("design needs variables = { name = [lo, hi], ... }", table="design", key="variables")
+    out = {}
+    for name, b in variables.items():
+        if not (isinstance(b, Sequence) and not isinstance(b, str) and len(b) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in b)
+                and b[0] < b[1]):
+            raise ProblemError(f"write [lo, hi], lo < hi, got {b!r}", table="design", key=f"variables.{name}")
+        out[name] = (float(b[0]), float(b[1]))
+    at = table.get("at", [])
+    if not isinstance(at, Sequence) or isinstance(at, str) or not all(isinstance(v, (int, float)) for v in at):
+        raise ProblemError("at = [input values, ...]", table="design", key="at")
+    within = table.get("within")
+    if within is not None and not (isinstance(within, (int, float)) and within > 0):
+        raise ProblemError("within must be a positive number", table="design", key="within")
+    if within is not None and not at:
+        raise ProblemError("within needs the positions it holds at: at = [...]", table="design", key="at")
+    return DesignSpec(out, str(table.get("objective", "max_normal_error")), table.get("point"), table.get("over"),
+                      float(table.get("sigma_level", 3.0)), None if within is None else float(within),
+                      tuple(float(v) for v in at), float(table.get("margin", 0.25)))

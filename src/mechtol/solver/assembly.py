@@ -1,0 +1,423 @@
+"""Assembly: solve h(X, U; q) = 0 for the unknowns, at one input value or along a sweep.
+
+A solve succeeds only when the residual, scaled by the size of the terms of each
+equation, is below :data:`mechtol.solver.newton.RTOL`, whatever the Newton solver reports: a solver
+that claims success with a residual above tolerance has failed, and no number
+comes out of it.
+
+A sweep walks the input from its declared value to each swept value by
+continuation: each position starts from the previous one plus the exact tangent
+dU/dq = -B^-1 dh/dq, the step is halved when Newton fails or lands too far from
+that prediction (another assembly branch), and the sweep stops with an
+:class:`~mechtol.errors.AssemblyError` naming the input value where the
+mechanism cannot go on (it toggles or cannot assemble), never jumping silently.
+
+Examples
+--------
+>>> from mechtol.model.model import Model
+>>> m = Model("slider-crank")
+>>> _ = m.parameter("r2", 1.0); _ = m.parameter("r3", 3.0)
+>>> _ = m.input("theta2", 90, unit="deg")
+>>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+>>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"])
+>>> _ = m.output("x", "x")
+>>> sol = solve(m)
+>>> round(sol.outputs["x"], 6) == round(8 ** 0.5, 6)   # x = sqrt(r3^2 - r2^2)
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import (ArgumentError, AssemblyError, ConvergenceError, ProblemError, ResourceError, SingularError, Stuck,
+                     non_finite)
+from ..model.compiled import CompiledModel
+from ..model.model import Model
+from ..tables import html_table
+from .newton import (condition, condition_limit, involved_unknowns, linearize, newton, null_unknowns,
+                     walk)
+
+__all__ = ["Solution", "Sweep", "solve", "sweep", "solution_of", "sweep_of", "model_of", "rebind"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """An assembled position. Vectors are in internal units (radians).
+
+    Attributes
+    ----------
+    model : Model
+    X, U, q, y : ndarray
+        Parameters, unknowns, inputs and outputs.
+    residual : float
+        The largest scaled residual |h_i| / (size of the terms of h_i).
+    q_declared : ndarray
+        The inputs as asked for, declared units (kept so that 120 deg is reported
+        as 120, not as the round trip through radians).
+    """
+
+    model: Model
+    X: np.ndarray
+    U: np.ndarray
+    q: np.ndarray
+    y: np.ndarray
+    residual: float
+    q_declared: np.ndarray
+
+    @property
+    def compiled(self) -> CompiledModel:
+        return self.model.compiled
+
+    @property
+    def at(self) -> dict[str, float]:
+        """Input values, declared units."""
+        return dict(zip(self.compiled.input_names, self.q_declared.tolist()))
+
+    @property
+    def unknowns(self) -> dict[str, float]:
+        """Unknowns, declared units (angles in degrees wrapped to (-180, 180])."""
+        c = self.compiled
+        return dict(zip(c.unknown_names, (self.U / c.u_scale).tolist()))
+
+    @property
+    def outputs(self) -> dict[str, float]:
+        """Outputs, declared units (a vector output P gives P.x and P.y)."""
+        c = self.compiled
+        return dict(zip(c.output_names, (self.y / c.y_scale).tolist()))
+
+    def _repr_html_(self) -> str:
+        at = ", ".join(f"{k} = {v:g}" for k, v in self.at.items()) or "no inputs"
+        rows = [["unknown", k, v] for k, v in self.unknowns.items()] + [["output", k, v] for k, v in self.outputs.items()]
+        return html_table(["", "name", "value"], rows, caption=f"{self.model.name}: solved at {at}")
+
+
+def solve(model: Model, at: Mapping[str, float] | None = None, *,
+          parameters: Mapping[str, float] | None = None,
+          guess: Mapping[str, float] | Sequence[float] | None = None) -> Solution:
+    """Solve the position at the given inputs.
+
+    The guesses of the problem belong to its declared input values: Newton starts
+    there, and an input asked for at another value is reached by continuation
+    from the declared one, so that the answer is on the declared assembly branch
+    (never a silent jump to another one).
+
+    Parameters
+    ----------
+    model : Model
+    at : mapping, optional
+        Input values (declared units) replacing the declared ones, e.g. ``{"theta6": 120}``.
+    parameters : mapping, optional
+        Parameter values (declared units) replacing the nominal ones.
+    guess : mapping or sequence, optional
+        Starting values of the unknowns (declared units) at the requested inputs;
+        Newton then starts there directly, without continuation.
+
+    Raises
+    ------
+    ConvergenceError
+        Newton did not converge from the guesses; the message names the equations
+        with the largest residuals and the unknowns most involved in them.
+    AssemblyError
+        The requested input value cannot be reached from the declared one.
+    """
+    c = model.compiled
+    X = c.parameter_vector(parameters)
+    q_target = c.input_vector(at)
+    q = q_target.copy() if guess is not None else c.input_values.copy()
+    U, res = _from_guess(model, _guess_vector(c, guess), X, q)
+    for k in np.flatnonzero(q != q_target):
+        U, res, _ = _continue(model, X, q, k, U, q[k] / c.q_scale[k], at[c.input_names[k]], res)
+        q[k] = q_target[k]
+    y = np.array(c.output(X, U, q), dtype=float).ravel()
+    non_finite(c.output_names, y / c.y_scale, "output", c.format_at(q))
+    return Solution(model, X, U, q, y, res, _declared_inputs(c, at))
+
+
+#: a scaled residual Newton cannot bring below this is a gap, not slow convergence
+OPEN_RESIDUAL = 1e-3
+CANNOT_CLOSE = (", or the dimensions: a residual that large is a gap the loops cannot close"
+                " (a link too short to reach)")
+
+
+def _from_guess(model: Model, U0, X, q):
+    """Newton from the guesses, with a message that helps when it fails."""
+    c = model.compiled
+    try:
+        U, res, _ = newton(c, U0, X, q)
+    except ConvergenceError as err:
+        worst = err.worst
+        try:
+            involved = involved_unknowns(c, linearize(c, X, U0, q).B, worst)
+        except RuntimeError:
+            involved = []
+        detail = ", ".join(f"{eq} ({r:.2g})" for eq, r in worst)
+        message = (f"the nominal solve did not converge at {c.format_at(q)} from the guesses: "
+                   f"{err}" + (f"; largest scaled residuals in {detail}" if worst else "")
+                   + (f"; unknowns involved: {', '.join(involved)}" if involved else "")
+                   + ". Check the guesses in [unknowns] (they must be near an assembled position)"
+                   + (CANNOT_CLOSE if worst and worst[0][1] > OPEN_RESIDUAL else ""))
+        raise ConvergenceError(message, worst) from None
+    return U, res
+
+
+def _declared_inputs(c: CompiledModel, at) -> np.ndarray:
+    """The inputs in declared units as given (``at`` was validated by input_vector)."""
+    declared = np.array([inp.value for inp in c.model.inputs.values()], dtype=float)
+    for name, value in (at or {}).items():
+        declared[c.input_names.index(name)] = float(value)
+    return declared
+
+
+def _guess_vector(c: CompiledModel, guess) -> np.ndarray:
+    if guess is None:
+        return c.guess.copy()
+    if isinstance(guess, Mapping):
+        U0 = c.guess.copy()
+        for name, value in guess.items():
+            k = c.index("unknowns", name)
+            U0[k] = float(value) * c.u_scale[k]
+        return U0
+    U0 = np.asarray(guess, dtype=float).ravel()
+    if U0.shape != c.guess.shape:
+        raise ProblemError(f"guess has {U0.size} values for {c.guess.size} unknowns")
+    return U0 * c.u_scale
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Positions along a swept input. Arrays are in internal units, one row per position.
+
+    Attributes
+    ----------
+    input : str
+        The swept input.
+    values : ndarray
+        The swept values, declared units.
+    X : ndarray
+        Parameters (the same at every position).
+    q, U, y : ndarray, shape (n, ...)
+        Inputs, unknowns, outputs at each position.
+    condition : ndarray
+        Condition number of the equilibrated dh/dU at each position.
+    residual : ndarray
+        The largest scaled residual at each position.
+    """
+
+    model: Model
+    input: str
+    values: np.ndarray
+    X: np.ndarray
+    q: np.ndarray
+    U: np.ndarray
+    y: np.ndarray
+    condition: np.ndarray
+    residual: np.ndarray
+
+    def __len__(self):
+        return len(self.values)
+
+    def solution(self, k: int) -> Solution:
+        """The k-th position as a :class:`Solution`."""
+        declared = self.q[k] / self.model.compiled.q_scale
+        declared[self.model.compiled.input_names.index(self.input)] = self.values[k]
+        return Solution(self.model, self.X, self.U[k], self.q[k], self.y[k], float(self.residual[k]),
+                        declared)
+
+    def output(self, name: str) -> np.ndarray:
+        """One output along the sweep, declared units."""
+        c = self.model.compiled
+        k = c.index("outputs", name)
+        return self.y[:, k] / c.y_scale[k]
+
+    def unknown(self, name: str) -> np.ndarray:
+        """One unknown along the sweep, declared units (angles wrapped)."""
+        c = self.model.compiled
+        k = c.index("unknowns", name)
+        return self.U[:, k] / c.u_scale[k]
+
+
+def sweep(model: Model, input: str | None = None, values: Sequence[float] | None = None, *,
+          at: Mapping[str, float] | None = None,
+          parameters: Mapping[str, float] | None = None) -> Sweep:
+    """Solve every position of a sweep by continuation.
+
+    Parameters
+    ----------
+    model : Model
+    input : str, optional
+        The input to sweep; default: the one input that declares a sweep.
+    values : sequence, optional
+        Values to visit (declared units); default: the input's declared sweep.
+    at, parameters : mapping, optional
+        Other input values and parameter values (declared units).
+
+    Raises
+    ------
+    AssemblyError
+        The mechanism cannot reach a swept value: it toggles or stops assembling
+        there (the message names the last value reached and the unknowns involved).
+    SingularError
+        A position is singular (dh/dU rank deficient).
+    """
+    c = model.compiled
+    input = model.driving_input(input, swept=True)
+    k_in = c.input_names.index(input)
+    declared = model.inputs[input].sweep
+    _fits(c, len(values) if values is not None else declared[2] if declared is not None else 0)
+    try:
+        grid = np.asarray(model.inputs[input].sweep_values() if values is None else values, dtype=float)
+    except (TypeError, ValueError):
+        raise ProblemError(f"sweep values must be a non-empty list of finite numbers, got {values!r}") from None
+    if grid.ndim != 1 or grid.size == 0 or not np.all(np.isfinite(grid)):
+        raise ProblemError("sweep values must be a non-empty list of finite numbers")
+    steps = np.diff(grid)
+    if not (np.all(steps > 0) or np.all(steps < 0)):
+        raise ProblemError("sweep values must be strictly increasing or strictly decreasing")
+    start = solve(model, at, parameters=parameters)
+    X, q0 = start.X, start.q
+    scale = c.q_scale[k_in]
+    n = grid.size
+    U = np.empty((n, c.U.shape[0]))
+    y = np.empty((n, c.y.shape[0]))
+    conds = np.empty(n)
+    residuals = np.empty(n)
+    # start at the grid point nearest the solved value, then walk outwards both ways
+    first = int(np.argmin(np.abs(grid - start.q_declared[k_in])))
+    Q = np.repeat(q0[None, :], n, axis=0)
+    Q[:, k_in] = grid * scale
+    lins = [None] * n
+    for direction in (range(first, n), range(first - 1, -1, -1)):
+        if direction.start == first:
+            U_prev, v_prev, r_prev, lin = start.U, start.q_declared[k_in], start.residual, None
+        else:
+            U_prev, v_prev, r_prev, lin = U[first], grid[first], residuals[first], lins[first]
+        for k in direction:
+            # lin: the linearization at the position walked from (Q[k] there, as _continue builds it)
+            U_prev, r_prev, lin = _continue(model, X, q0, k_in, U_prev, v_prev, grid[k], r_prev, lin)
+            v_prev, q, lins[k] = grid[k], Q[k], lin
+            U[k], y[k], residuals[k] = U_prev, lin.y.ravel(), r_prev
+            non_finite(c.output_names, y[k] / c.y_scale, "output", c.format_at(q))
+            conds[k], null = condition(lin)
+            if conds[k] > condition_limit(c):
+                raise SingularError(
+                    f"the mechanism is singular (toggles) at {c.format_at(q)}: dh/dU has "
+                    f"condition number {conds[k]:.3g}; unknowns involved: "
+                    f"{', '.join(null_unknowns(c, null))}", null_unknowns(c, null), conds[k])
+    return Sweep(model, input, grid, X, Q, U, y, conds, residuals)
+
+
+#: a sweep may use at most this fraction of the machine's memory
+MEMORY_FRACTION = 0.5
+
+
+def _fits(c: CompiledModel, n: int) -> None:
+    """Refuse a sweep whose positions (each keeps its linearization) would not fit in memory."""
+    n_h, n_x, n_u, n_q, n_y = c.h.shape[0], c.X.shape[0], c.U.shape[0], c.q.shape[0], c.y.shape[0]
+    per_position = 8 * ((n_h + n_y) * (n_x + n_u + n_q + 2) + 2 * n_u + n_q) + 2_000    # arrays, objects
+    need = n * per_position
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):           # not a POSIX system: no estimate
+        return
+    if need > MEMORY_FRACTION * have:
+        raise ResourceError(f"a sweep of {n:,} positions would need about {need / 2**30:,.1f} GiB of memory, more than "
+                            f"{MEMORY_FRACTION:.0%} of this machine's {have / 2**30:,.1f} GiB: sweep fewer positions "
+                            f"(at most about {int(MEMORY_FRACTION * have / per_position):,})")
+
+
+def _continue(model: Model, X, q0, k_in, U, v_from, v_to, res, lin=None):
+    """Walk input k_in from v_from to v_to (declared units), the rest of q0 held.
+
+    Returns (U, residual, linearization) at v_to.
+    """
+    c = model.compiled
+    qa, qb = q0.copy(), q0.copy()
+    qa[k_in], qb[k_in] = v_from * c.q_scale[k_in], v_to * c.q_scale[k_in]
+    try:
+        return walk(c, X, qa, X, qb, U, res, lin)
+    except Stuck as stuck:
+        v = v_from + stuck.fraction * (v_to - v_from)
+        raise AssemblyError(
+            f"the mechanism cannot be assembled beyond {c.format_at(stuck.q)} on the way to "
+            f"{c.input_names[k_in]} = {v_to:g}: Newton fails or would jump to another "
+            f"branch however small the step; there dh/dU has condition number {stuck.condition:.3g} "
+            f"(a toggle position if large); unknowns involved: {', '.join(stuck.unknowns)}",
+            value=v) from None
+
+
+def solution_of(subject: Solution | Model, at: Mapping[str, float] | None = None, *,
+                reference: Solution | None = None) -> Solution:
+    """The position an analysis runs at.
+
+    Analyses take the :class:`Solution` they analyse. Scripts written against the first
+    API pass a model instead, with ``at`` (the inputs, declared units) or ``reference``
+    (a solution already solved): that still works, through here, and means what it meant
+    then: the model's tolerances at the reference's position (a model from
+    :meth:`~mechtol.Model.with_tolerances` can reuse its original's solution).
+
+    Raises
+    ------
+    ArgumentError
+        ``subject`` is neither a Solution nor a Model, a Solution comes with ``at``, or a
+        reference belongs to a model with other parameters, inputs or unknowns.
+    """
+    if isinstance(subject, Solution):
+        if at is not None or (reference is not None and reference is not subject):
+            raise ArgumentError("a Solution fixes the position already: give at= or reference= "
+                                "only with a Model")
+        return subject
+    if not isinstance(subject, Model):
+        raise ArgumentError(f"expected a Solution (mechtol.solve) or a Model, got {type(subject).__name__}")
+    if reference is None:
+        return solve(subject, at)
+    return rebind(reference, subject)
+
+
+def rebind(position: Solution | Sweep, model: Model) -> Solution | Sweep:
+    """``position`` (a Solution or a Sweep) as a position of ``model``: the first API's way of
+    analysing a model (a copy with other tolerances, say) at a position solved for another.
+
+    Raises
+    ------
+    ArgumentError
+        The two name other parameters, inputs or unknowns.
+    """
+    if position.model is model:
+        return position
+    mine, theirs = model.compiled.names, position.model.compiled.names
+    if (mine.parameters, mine.inputs, mine.unknowns) != (theirs.parameters, theirs.inputs, theirs.unknowns):
+        raise ArgumentError(f"the reference solution belongs to another mechanism ({position.model.name}): "
+                            "its parameters, inputs or unknowns differ from the model's")
+    return dataclasses.replace(position, model=model)
+
+
+def sweep_of(subject: Sweep | Model, input: str | None = None, values: Sequence[float] | None = None, *,
+             at: Mapping[str, float] | None = None) -> Sweep:
+    """The positions an analysis over a sweep runs at: ``subject`` itself, or, for a model, its
+    sweep (:func:`sweep` with ``input``, ``values`` and ``at``)."""
+    if isinstance(subject, Sweep):
+        if input is not None or values is not None or at is not None:
+            raise ArgumentError("a Sweep fixes the positions already: give input=, values= or at= "
+                                "only with a Model")
+        return subject
+    if isinstance(subject, Model):
+        return sweep(subject, input, values, at=at)
+    raise ArgumentError(f"expected a Sweep (mechtol.sweep) or a Model, got {type(subject).__name__}")
+
+
+def model_of(subject: Solution | Sweep | Model) -> Model:
+    """The model an analysis is about, before anything is solved (what it checks first)."""
+    if isinstance(subject, (Solution, Sweep)):
+        return subject.model
+    if isinstance(subject, Model):
+        return subject
+    raise ArgumentError(f"expected a Solution, a Sweep or a Model, got {type(subject).__name__}")

@@ -1,0 +1,274 @@
+"""The solver core: Newton with a residual check, continuation, the branch test, conditioning.
+
+Everything that solves h(X, U; q) = 0 goes through here: the nominal solve and
+the sweeps (:mod:`mechtol.solver.assembly`), the batched solves' retries
+(:mod:`mechtol.solver.batch`) and the linearization the DLM differentiates
+(:mod:`mechtol.analysis.dlm`). It works on a :class:`~mechtol.model.compiled.CompiledModel`
+and imports none of the analyses.
+
+- A solve counts only when the residual, scaled by the size of the terms of
+  each equation, is below :data:`RTOL`, whatever the Newton solver reports
+  (:func:`newton`): no number comes out of a solve that did not meet it.
+- :func:`walk` continues a solution along a straight line in (X, q), predicting
+  with the exact tangent and halving its step where Newton fails or would jump
+  to another assembly branch (:func:`off_branch`).
+- :func:`condition` measures how singular dh/dU is, made dimensionless; above
+  :func:`condition_limit` a position is a toggle.
+
+Examples
+--------
+>>> import mechtol
+>>> m = mechtol.Model("stack")
+>>> _ = m.parameter("a", 10.0); _ = m.unknown("gap", 1.0)
+>>> _ = m.equation("gap = a - 4"); _ = m.output("gap", "gap")
+>>> c = m.compiled
+>>> U, residual, lin = newton(c, c.guess, c.nominal, c.input_values)
+>>> U.tolist(), lin.B.tolist(), condition(lin)[0]
+([6.0], [[1.0]], 1.0)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import ConvergenceError, SingularError, Stuck
+
+__all__ = ["RTOL", "PRECISE", "COND_LIMIT", "COND_WARN", "Linearization", "linearize", "condition", "condition_limit",
+           "null_unknowns", "newton", "involved_unknowns", "walk", "off_branch", "wrap_angle"]
+
+#: residual tolerance, relative to the size of the terms of each equation
+RTOL = 1e-9
+#: what a solve polishes to where it can (quadratic convergence: a step or two beyond RTOL)
+PRECISE = 1e-4 * RTOL
+#: dimensionless condition number of dh/dU (see :func:`condition`) above which a position
+#: is singular: an exact toggle solved numerically gives about 1e7, a slider-crank
+#: 0.01 deg away from its toggle 6e3, the Figure 4.1 mechanism at most 19 over its cycle
+COND_LIMIT = 1e6
+#: above this, sensitivities are reported with a warning
+COND_WARN = 1e4
+#: Newton steps of our own after CasADi's solver when its absolute stopping test came too early
+REFINE_STEPS = 8
+#: continuation: the smallest step, as a fraction of the path, before a walk gives up
+MIN_STEP = 2.0**-12
+#: continuation: at most this many steps per walk (a walk creeping towards a limit stops)
+MAX_STEPS = 400
+
+
+def wrap_angle(a):
+    """Wrap radians to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
+
+
+class Linearization(NamedTuple):
+    """The linearization Function's outputs at one position, as numpy arrays (internal units).
+
+    ``h`` and ``y`` are columns; A = dh/dX, B = dh/dU, C = dg/dX, D = dg/dU, Hq = dh/dq,
+    Gq = dg/dq; ``size`` the size of the terms of each equation, the yardstick of its residual.
+    Along a sweep every field gains a leading axis of positions.
+    """
+
+    h: np.ndarray
+    y: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    Hq: np.ndarray
+    Gq: np.ndarray
+    size: np.ndarray
+
+    @property
+    def scaled_residual(self) -> np.ndarray:
+        """|h_i| over the size of the terms of equation i."""
+        h, size = self.h.ravel(), self.size.ravel()
+        with np.errstate(invalid="ignore", over="ignore"):     # a NaN residual fails the test that follows
+            return np.abs(h) / (size + 1e-300) if h.size else h
+
+
+def linearize(c, X, U, q) -> Linearization:
+    """The linearization of compiled model ``c`` at (X, U, q)."""
+    return Linearization(*(np.array(m, dtype=float) for m in c.linearization(X, U, q)))
+
+
+def condition_limit(c) -> float:
+    """The condition number of dh/dU above which a position of ``c``'s model is singular:
+    the model's own ``condition_limit``, else :data:`COND_LIMIT`."""
+    return c.model.condition_limit or COND_LIMIT
+
+
+def condition(lin: Linearization) -> tuple[float, np.ndarray]:
+    """Condition number of dh/dU made dimensionless, and its null direction.
+
+    Each row is divided by the size of its equation's terms (``size`` of the linearization)
+    and each column by its largest entry (a choice of unit for that unknown).
+    Rows are not normalised by their own largest entry: that would hide a row
+    that vanishes at a toggle.
+    """
+    B = lin.B
+    if B.size == 0:
+        return 1.0, np.zeros(0)
+    size = lin.size.ravel()
+    # a subnormal term size (a parameter of 1e-313) would overflow the row to inf:
+    # such a row is scaled by its own largest entry instead
+    normal = size >= np.finfo(float).tiny
+    with np.errstate(over="ignore"):
+        B = B / np.where(normal, size, 1.0)[:, None]
+    bad = ~normal | ~np.all(np.isfinite(B), axis=1)
+    if np.any(bad):
+        raw = lin.B[bad]
+        peak = np.max(np.abs(raw), axis=1, keepdims=True)
+        B[bad] = raw / np.where(peak > 0, peak, 1.0)
+    col = np.max(np.abs(B), axis=0, keepdims=True)
+    B = B / np.where(col > 0, col, 1.0)
+    _, s, vt = np.linalg.svd(B)
+    cond = math.inf if s[-1] == 0 else float(s[0] / s[-1])
+    return cond, vt[-1]
+
+
+def null_unknowns(c, direction: np.ndarray) -> list[str]:
+    """The unknowns that make up a null direction of dh/dU (entries within 0.3 of the largest)."""
+    if direction.size == 0:
+        return []
+    big = np.abs(direction) >= 0.3 * np.max(np.abs(direction))
+    return [n for n, b in zip(c.unknown_names, big) if b]
+
+
+def singular_error(c, lin: Linearization, where: str, consequence: str) -> SingularError:
+    """The error of a position where dh/dU is singular: its condition number and the unknowns of
+    its null direction, with what cannot be had there (``consequence``)."""
+    cond, null = condition(lin)
+    involved = null_unknowns(c, null)
+    return SingularError(f"dh/dU is singular at {where} (condition number {cond:.3g}): {consequence}; "
+                         f"unknowns involved: {', '.join(involved)}", involved, cond)
+
+
+def newton(c, U0, X, q, corrector: bool = False) -> tuple[np.ndarray, float, Linearization]:
+    """One Newton solve from U0, residual-checked and with angles wrapped.
+
+    Returns (U, scaled residual, linearization at U); raises ConvergenceError.
+
+    ``corrector``: the continuation corrector (fewer iterations) instead of the full solve.
+    """
+    if c.rootfinder is None:
+        lin = linearize(c, X, U0, q)
+        return U0, 0.0, lin
+    solver = c.corrector if corrector else c.rootfinder
+    try:
+        U = np.array(solver(U0, np.concatenate([X, q])), dtype=float).ravel()
+    except RuntimeError as err:  # NaN/Inf in an evaluation (sqrt of a negative, ...)
+        raise ConvergenceError(f"Newton failed: {str(err).splitlines()[-1]}") from None
+    if not np.all(np.isfinite(U)):
+        raise ConvergenceError("Newton returned a non-finite value")
+    lin = linearize(c, X, U, q)
+    res = lin.scaled_residual
+    # CasADi stops on an absolute residual (and step): for a model in small units that can be
+    # long before the relative check is met. Refine with the exact Jacobian while that helps,
+    # aiming well below the check (quadratic convergence: a step or two more).
+    for _ in range(REFINE_STEPS):
+        if not np.all(np.isfinite(res)) or res.max() <= PRECISE:
+            break
+        try:
+            step = np.linalg.solve(lin.B, lin.h.ravel())
+        except np.linalg.LinAlgError:
+            break
+        trial = U - step
+        lin_t = linearize(c, X, trial, q)
+        res_t = lin_t.scaled_residual
+        if not (np.all(np.isfinite(res_t)) and res_t.max() < res.max()):
+            break
+        U, lin, res = trial, lin_t, res_t
+    if not np.all(np.isfinite(res)) or res.max() > RTOL:
+        order = np.argsort(-np.nan_to_num(res, nan=np.inf))
+        worst = [(c.names.equations[k], float(res[k])) for k in order[:3]]
+        raise ConvergenceError("Newton did not bring the residual below tolerance", worst)
+    if c.angle_unknowns.any():  # report angles wrapped, if the equations allow it
+        W = U.copy()
+        W[c.angle_unknowns] = wrap_angle(U[c.angle_unknowns])
+        if not np.array_equal(W, U):
+            lin_w = linearize(c, X, W, q)
+            if lin_w.scaled_residual.max() <= RTOL:
+                U, lin = W, lin_w
+    return U, float(res.max()), lin
+
+
+def involved_unknowns(c, B: np.ndarray, worst) -> list[str]:
+    """Unknowns with the largest entries of dh/dU in the worst equations' rows."""
+    names = []
+    for eq, _ in worst:
+        row = np.abs(B[c.names.equations.index(eq)])
+        if row.size and row.max() > 0:
+            for k in np.argsort(-row)[:2]:
+                if row[k] > 0 and c.unknown_names[k] not in names:
+                    names.append(c.unknown_names[k])
+    return names
+
+
+def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
+    """Continuation along the straight line (X, q) = (Xa, qa) + s ((Xb, qb) - (Xa, qa)), s: 0 -> 1.
+
+    Starts from the assembled U at s = 0 (scaled residual ``res``; ``lin`` its
+    linearization, if the caller has it). Each step predicts with the exact
+    tangent dU/ds = -B^-1 (A dX/ds + Hq dq/ds), corrects with Newton, and is
+    halved when Newton fails or lands on another branch. Returns U at s = 1, its
+    residual and its linearization; raises :class:`~mechtol.errors.Stuck` otherwise.
+    """
+    dX, dq = Xb - Xa, qb - qa
+    s, step, tangent = 0.0, 1.0, None
+    # invariant: lin, when not None, is the linearization at (Xa + s dX, U, qa + s dq)
+    for _ in range(MAX_STEPS):
+        if s >= 1.0:
+            return U, res, lin
+        trial = min(1.0, s + step)
+        if tangent is None:  # once per position reached, not per attempted step
+            if lin is None:
+                lin = linearize(c, Xa + s * dX, U, qa + s * dq)
+            try:
+                tangent = -np.linalg.solve(lin.B, lin.A @ dX + lin.Hq @ dq) if U.size else U
+            except np.linalg.LinAlgError:
+                tangent = np.full_like(U, np.nan)
+        ok = bool(np.all(np.isfinite(tangent)))
+        if ok:
+            U_pred = U + tangent * (trial - s)
+            try:
+                U_new, res_new, lin_new = newton(c, U_pred, Xa + trial * dX, qa + trial * dq, corrector=True)
+            except ConvergenceError:
+                ok = False
+            else:
+                ok = not off_branch(c, U_new[:, None], U_pred[:, None], U)[0]
+        if ok:
+            U, res, s, tangent, lin = U_new, res_new, trial, None, lin_new
+            step *= 2.0
+            continue
+        step /= 2.0
+        if step < MIN_STEP:
+            break
+    if s >= 1.0:
+        return U, res, lin
+    X, q = Xa + s * dX, qa + s * dq
+    cond, null = condition(lin if lin is not None else linearize(c, X, U, q))
+    raise Stuck(s, U, X, q, cond, null_unknowns(c, null))
+
+
+def off_branch(c, U, U_pred, U_ref) -> np.ndarray:
+    """Columns of U far from their prediction U_pred against the stride U_pred - U_ref.
+
+    The branch test of continuation and of the batch solver: Newton's correction of
+    the prediction must be small against the step itself, angles compared wrapped
+    (Newton may return an angle off by 360 deg). U, U_pred: (n_unknowns, N); U_ref
+    (n_unknowns,) or the same shape.
+    """
+    if U.shape[0] == 0:
+        return np.zeros(U.shape[1], dtype=bool)
+    U_ref = np.asarray(U_ref, dtype=float).reshape(U.shape[0], -1)
+
+    def delta(a, b):
+        d = a - b
+        d[c.angle_unknowns] = wrap_angle(d[c.angle_unknowns])
+        return np.abs(d) / (1.0 + np.abs(b))
+
+    correction = np.max(delta(U, U_pred), axis=0)
+    stride = np.max(delta(U_pred, U_ref), axis=0)
+    return correction > np.maximum(0.5 * stride, 1e-3)

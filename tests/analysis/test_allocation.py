@@ -1,0 +1,126 @@
+"""Tolerance allocation: closed-form optima, infeasibility, baselines, verification, the format."""
+
+import math
+
+import numpy as np
+import pytest
+
+import mechtol
+from mechtol.analysis.allocation import AllocationError, allocate, verify
+from mechtol.errors import ProblemError
+
+
+def stack(b=(1.0, 8.0, 27.0), signs=(1, -1, -1), limit=0.3, kind="statistical", n=3.0):
+    m = mechtol.Model("stack")
+    names = [f"x{k}" for k in range(len(b))]
+    for name, bj in zip(names, b):
+        m.parameter(name, 10.0, tol=0.1)
+        m.cost(name, "reciprocal", a=0.0, b=bj, t_min=1e-5, t_max=10.0)
+    m.unknown("gap", 0.0)
+    m.equation("gap = " + " + ".join(f"({s})*{x}" for s, x in zip(signs, names)))
+    m.output("gap", "gap")
+    m.spec("fit", kind, output="gap", limit=limit, sigma_level=n)
+    return m, names
+
+
+def test_statistical_spec_matches_lagrange():
+    # min sum b_j/t_j  s.t.  n sqrt(sum (t_j/k)^2) = T, k = 3:  t_j = R b_j^(1/3) / sqrt(sum b_i^(2/3)),
+    # R = k T / n (Lagrange multipliers); IPOPT's tolerance 1e-12 leaves 1e-6 with a wide margin
+    b, T, n, k = (1.0, 8.0, 27.0), 0.3, 3.0, 3.0
+    m, names = stack(b, limit=T, n=n)
+    r = allocate(m)
+    R = k * T / n
+    exact = [R * bj ** (1 / 3) / math.sqrt(sum(bi ** (2 / 3) for bi in b)) for bj in b]
+    assert [r.tolerances[x] for x in names] == pytest.approx(exact, rel=1e-6)
+    assert r.cost == pytest.approx(sum(bj / tj for bj, tj in zip(b, exact)), rel=1e-6)
+    assert r.specs["fit"].achieved <= T * (1 + 1e-9)
+
+
+def test_worst_case_spec_matches_lagrange():
+    # min sum b_j/t_j  s.t.  sum t_j = T:  t_j = T sqrt(b_j) / sum sqrt(b_i)
+    b, T = (1.0, 4.0, 9.0), 0.6
+    m, names = stack(b, limit=T, kind="worst_case")
+    r = allocate(m)
+    exact = [T * math.sqrt(bj) / sum(math.sqrt(bi) for bi in b) for bj in b]
+    assert [r.tolerances[x] for x in names] == pytest.approx(exact, rel=1e-6)
+
+
+def test_cheaper_than_both_baselines():
+    m, _ = stack()
+    r = allocate(m)
+    for b in r.baselines.values():
+        assert b.feasible and b.cost >= r.cost * (1 - 1e-9)
+        assert b.saving >= -1e-9
+
+
+def test_infeasible_spec_is_a_clear_error():
+    m, _ = stack(limit=1e-6)
+    with pytest.raises(AllocationError) as err:
+        allocate(m)
+    message = str(err.value)
+    assert "cannot be met" in message and "process minimum" in message and "fit" in message
+    assert "Traceback" not in message and "IPOPT" not in message
+
+
+def test_fixed_parameters_use_up_the_budget():
+    m, _ = stack(limit=0.25)
+    m.parameter("housing", 5.0, tol=0.3)        # toleranced, not allocated, and never in the stack
+    r = allocate(m)                             # it does not move the gap: no effect
+    assert r.specs["fit"].achieved <= 0.25 * (1 + 1e-9)
+
+
+def test_verification_of_a_linear_stack():
+    m, _ = stack()
+    r = allocate(m)
+    v = verify(m, r, samples=40_000, seed=3)["fit"]
+    # linear and normal: the yield inside the limit is the promised 99.73 %, within the seeded interval
+    assert v.passed and v.interval[0] <= v.target <= v.interval[1]
+
+
+def test_worst_case_verified_by_vertices(problems):
+    model = mechtol.load(problems / "slider_crank.toml")
+    r = allocate(model, iterations=3)
+    v = verify(model, r)["stroke"]
+    assert v.method == "vertex enumeration" and v.passed
+    assert v.nonlinear_worst <= 0.1 * (1 + 1e-9)
+
+
+def test_model_with_tolerances_keeps_everything_else(problems):
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    new = model.with_tolerances({"r1": 0.01})
+    assert new.parameters["r1"].tol == 0.01 and new.parameters["r1"].sigma == pytest.approx(0.01 / 3)
+    assert new.parameters["r2"] == model.parameters["r2"]
+    s0 = mechtol.sensitivity(mechtol.solve(model))
+    s1 = mechtol.sensitivity(mechtol.solve(new))
+    assert np.array_equal(s0.S, s1.S)
+
+
+@pytest.mark.parametrize("table, fragment", [
+    ('[allocation]\nr9 = { cost = "reciprocal", b = 1, t_min = 0.01, t_max = 0.1 }', "not a declared parameter"),
+    ('[allocation]\nr1 = { cost = "linear", b = 1, t_min = 0.01, t_max = 0.1 }', "unknown cost model"),
+    ('[allocation]\nr1 = { cost = "reciprocal", b = 1, t_min = 0.1, t_max = 0.01 }', "must be below t_max"),
+    ('[allocation]\nr1 = { cost = "power", b = 1, t_min = 0.01, t_max = 0.1 }', "k (the exponent"),
+    ('[allocation]\nr1 = { cost = "reciprocal", b = 1, t_max = 0.1 }', "missing 't_min'"),
+    ('[specs]\ns = { type = "normal", point = "Q", limit = 0.1 }', "is not a vector output"),
+    ('[specs]\ns = { type = "worst_case", output = "P.z", limit = 0.1 }', "is not an output"),
+    ('[specs]\ns = { type = "statistical", output = "P.x", limit = 0 }', "limit must be positive"),
+    ('[specs]\ns = { type = "normal", point = "P", limit = 0.1, over = "r1" }', "must name an input"),
+    ('[specs]\ns = { type = "worst", output = "P.x", limit = 0.1 }', "did you mean 'worst_case'"),
+])
+def test_bad_allocation_tables(problems, table, fragment):
+    text = (problems / "fourbar_fig41.toml").read_text().split("[allocation]")[0] + table + "\n"
+    with pytest.raises(ProblemError) as err:
+        mechtol.loads(text, source="bad.toml")
+    assert fragment in str(err.value) and str(err.value).startswith("bad.toml")
+
+
+def test_cli_allocate(capsys, problems):
+    import json
+    from mechtol.cli import main
+    code = main(["allocate", str(problems / "force_gauge.toml"), "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and set(data["tolerances"]) == {"w", "h", "d_err"}
+    assert data["specs"]["force"]["achieved"] <= 55.45 * (1 + 1e-9)
+    assert data["baseline_costs"]["scaled"] > data["cost"]
+    code = main(["allocate", str(problems / "linear_stack.toml")])
+    assert code == 2 and "no parameter has a cost model" in capsys.readouterr().err

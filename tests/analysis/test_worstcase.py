@@ -1,0 +1,83 @@
+"""Worst case through the nonlinear equations: vertices and IPOPT (thesis Section 4.3.3)."""
+
+import numpy as np
+import pytest
+
+import mechtol
+from mechtol.analysis.worstcase import optimize, vertices
+from mechtol.errors import MechtolError
+
+POINT = ("P.x", "P.y")
+
+
+@pytest.fixture(scope="module", params=["fourbar_fig41.toml", "fourbar_fig41_all10.toml"])
+def fourbar(request, problems):
+    return mechtol.load(problems / request.param)
+
+
+def test_optimum_is_the_best_vertex(fourbar):
+    # thesis Section 4.3.3: "the results of the optimization routine corresponds with one of the
+    # extreme values found using the vertex analysis"; with 4 and with 10 tolerances
+    v = vertices(fourbar)
+    assert len(v.signs) == 2 ** len(v.parameter_names) and sum(v.failed.values()) == 0
+    opt = optimize(fourbar, outputs=POINT)
+    assert opt.status == "Solve_Succeeded" and opt.at_vertex
+    best = v.best(POINT)
+    # both are the same nonlinear solve at the same vertex: equal to round-off
+    assert opt.magnitude == pytest.approx(v.magnitude(POINT)[best], rel=1e-9)
+    assert opt.deviation == pytest.approx(v.deviations[best], abs=1e-9)
+    signs = [1 if opt.parameters[n] > fourbar.parameters[n].nominal else -1 for n in v.parameter_names]
+    assert signs == v.signs[best].tolist()
+
+
+def test_optimum_never_below_a_start(fourbar):
+    opt = optimize(fourbar, outputs=POINT)
+    values = [val for status, val in opt.starts if val is not None]
+    assert opt.magnitude**2 == pytest.approx(max(values), rel=1e-12)
+
+
+def test_direction_objectives(problems):
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    v = vertices(model)
+    for d in ([1.0, 0.0], [0.0, -1.0], [1.0, 1.0]):
+        opt = optimize(model, outputs=POINT, objective="direction", direction=d)
+        u = np.array(d) / np.linalg.norm(d)
+        # linear objective on a box: the best vertex along d, through the nonlinear equations
+        assert opt.direction @ opt.deviation == pytest.approx(np.max(v.deviations @ u), rel=1e-9)
+    normal = optimize(model, outputs=POINT, objective="normal")
+    s = mechtol.sensitivity(mechtol.solve(model))
+    t = s.dy_dq[:, 0] / np.linalg.norm(s.dy_dq[:, 0])
+    assert normal.direction @ t == pytest.approx(0.0, abs=1e-12)   # perpendicular to the path
+    assert normal.direction @ normal.deviation == pytest.approx(np.max(v.deviations @ normal.direction), rel=1e-9)
+
+
+def test_linear_stack_vertices_are_exact(problems):
+    model = mechtol.load(problems / "linear_stack.toml")
+    v = vertices(model)
+    # gap = housing - a - b - c: the extremes are -+ the sum of the tolerances, exactly
+    assert v.low[0] == pytest.approx(-0.24, abs=1e-12) and v.high[0] == pytest.approx(0.24, abs=1e-12)
+    assert optimize(model).magnitude == pytest.approx(0.24, abs=1e-9)
+
+
+def test_too_many_vertices_is_refused(problems):
+    model = mechtol.load(problems / "fourbar_fig41_all10.toml")
+    with pytest.raises(MechtolError, match=r"2\^10 = 1,024 vertices, more than the limit of 512"):
+        vertices(model, max_vertices=512)
+
+
+def test_nothing_toleranced(problems):
+    text = (problems / "slider_crank.toml").read_text()
+    for tol in ("tol = 0.05 ", "tol = 0.10 "):
+        text = text.replace(", " + tol.strip() + " }", " }")
+    model = mechtol.loads(text)
+    with pytest.raises(MechtolError, match="no parameter is toleranced"):
+        vertices(model)
+
+
+def test_nlp_is_built_once(problems):
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    optimize(model)
+    solvers = {k: v for k, v in model.compiled.cache.items() if k[0] == "worst_case"}
+    optimize(model, at={"theta6": 200})
+    optimize(model, objective="normal")
+    assert {k: v for k, v in model.compiled.cache.items() if k[0] == "worst_case"} == solvers

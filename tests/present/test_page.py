@@ -1,0 +1,124 @@
+"""The report page (issue 19), read as a reader would: parsed, its images decoded, nothing external."""
+
+import base64
+import io
+import shutil
+import subprocess
+from html.parser import HTMLParser
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+import mechtol
+from mechtol.cli import main
+
+SECTIONS = ["The problem", "The nominal position", "Sensitivities and stack-ups", "Worst case and the error ellipse",
+            "Monte Carlo through the nonlinear equations", "Over the cycle", "Tolerance allocation",
+            "What to tighten, what to relax", "Provenance"]
+
+
+class _Reader(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.tables, self.images, self.external, self.h2, self._in_h2, self._table = [], [], [], [], False, None
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "table":
+            self._table = {"th": 0, "td": 0}
+            self.tables.append(self._table)
+        elif tag in ("th", "td") and self._table is not None:
+            self._table[tag] += 1
+        elif tag == "img":
+            self.images.append(a.get("src", ""))
+        elif tag in ("link", "script", "iframe", "object", "embed"):
+            self.external.append(tag)
+        for key in ("src", "href"):
+            if key in a and a[key] and not a[key].startswith(("data:", "#")):
+                self.external.append(a[key])
+        if tag == "h2":
+            self._in_h2 = True
+            self.h2.append("")
+
+    def handle_endtag(self, tag):
+        if tag == "h2":
+            self._in_h2 = False
+
+    def handle_data(self, data):
+        if self._in_h2:
+            self.h2[-1] += data
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory, problems):
+    out = tmp_path_factory.mktemp("report")
+    assert main(["report", str(problems / "fourbar_fig41.toml"), "--format", "html", "--out", str(out),
+                 "--samples", "4000", "--quiet"]) == 0
+    return (out / "report.html").read_text(encoding="utf-8")
+
+
+def test_page_has_every_section_and_nothing_external(page):
+    r = _Reader()
+    r.feed(page)
+    assert [h for h in SECTIONS if h not in r.h2] == []
+    assert r.external == []                      # no script, style sheet, font or link outside the file
+    assert r.tables and all(t["th"] > 0 for t in r.tables)      # every table has a header
+    assert "mechtol" in page and "SHA-256" in page
+
+
+def test_every_image_decodes(page):
+    r = _Reader()
+    r.feed(page)
+    assert len(r.images) >= 4
+    for src in r.images:
+        assert src.startswith("data:image/png;base64,")
+        data = base64.b64decode(src.split(",", 1)[1], validate=True)
+        img = matplotlib.image.imread(io.BytesIO(data), format="png")
+        assert img.shape[0] > 100 and img.shape[1] > 100 and np.ptp(img) > 0      # not blank
+
+
+def test_page_renders_in_chromium(page, tmp_path):
+    browser = next((shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
+    if browser is None:
+        pytest.skip("Chromium is not installed here (apt-get install chromium): the page is checked by its parse")
+    html_file = tmp_path / "report.html"
+    html_file.write_text(page, encoding="utf-8")
+    png = tmp_path / "shot.png"
+    subprocess.run([browser, "--headless", "--disable-gpu", "--no-sandbox", f"--screenshot={png}",
+                    "--window-size=1200,12000", html_file.as_uri()], check=True, capture_output=True, timeout=120)
+    img = matplotlib.image.imread(png)
+    assert np.ptp(img) > 0
+    rows = np.flatnonzero(np.ptp(img[..., :3], axis=(1, 2)) > 0)
+    assert rows.max() > 4000                     # every section's content, not a blank or a stub
+
+
+def test_csv_tables(tmp_path, problems):
+    assert main(["report", str(problems / "linear_stack.toml"), "--format", "csv", "--out", str(tmp_path),
+                 "--samples", "2000", "--quiet"]) == 0
+    import csv
+
+    rows = list(csv.reader((tmp_path / "sensitivity.csv").open()))
+    assert rows[0] == ["output", "housing", "a", "b", "c"] and rows[1][0] == "gap"
+    assert [float(v) for v in rows[1][1:]] == [1.0, -1.0, -1.0, -1.0]
+    assert (tmp_path / "capability.csv").exists() and (tmp_path / "rejects.csv").exists()
+
+
+def test_results_display_in_a_notebook(problems):
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    sol = mechtol.solve(model)
+    result = mechtol.compare(sol, samples=1000)
+    for obj in (sol, result.sensitivity, result, result.mc, mechtol.allocate(model)):
+        r = _Reader()
+        r.feed(obj._repr_html_())
+        assert len(r.tables) == 1 and r.tables[0]["th"] > 0 and r.tables[0]["td"] > 0, type(obj)
+
+
+def test_advice_is_computed(problems):
+    from mechtol.present.page import advice
+
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    result = mechtol.compare(mechtol.solve(model), methods=["dlm"])
+    lines = advice(result)
+    # r4 takes the largest share of P.y's variance (thesis Appendix A's matrix): it is named first
+    assert lines[1].startswith("P.y: tighten first r4")

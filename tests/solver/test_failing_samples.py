@@ -1,0 +1,137 @@
+"""Samples that fail to assemble, classified in the batch; positions stacked in the same calls.
+
+The reference is the one-way clutch of problems/clutch.toml, whose assembly boundary and
+pressure angle are known in closed form: it assembles exactly where a + 2 e < c, and then
+phi = acos((a + e) / (c - e)). Along the straight line from the nominal design to a sample,
+the margin c - a - 2 e is linear in s, so the boundary lies at s* = m0 / (m0 - m1).
+"""
+
+import numpy as np
+import pytest
+
+import mechtol
+from mechtol.analysis.montecarlo import monte_carlo_along, sample
+from mechtol.present.records import monte_carlo_record
+from mechtol.solver.batch import BRACKET, NO_ASSEMBLY, Reference, solve_many, solve_stacked
+from mechtol.solver.newton import RTOL
+
+
+@pytest.fixture(scope="module")
+def clutch(problems):
+    return mechtol.load(problems / "clutch.toml")
+
+
+@pytest.fixture(scope="module")
+def clutch_batch(clutch):
+    sol = mechtol.solve(clutch)
+    X = sample(clutch, 60_000, seed=1)
+    return sol, X, solve_many(sol, X)
+
+
+def _closed_form(model, X):
+    a, e, c = (X[model.compiled.parameter_names.index(n)] for n in ("a", "e", "c"))
+    margin = c - a - 2 * e
+    m0 = 50.8 - 27.906 - 2 * 11.43
+    with np.errstate(invalid="ignore"):
+        phi = np.degrees(np.arccos((a + e) / (c - e)))
+    return margin, m0 / (m0 - margin), phi
+
+
+def test_every_sample_is_classified_as_the_closed_form_says(clutch, clutch_batch):
+    _, X, r = clutch_batch
+    margin, _, _ = _closed_form(clutch, X)
+    counts = r.counts()
+    assert sum(counts.values()) == X.shape[1]                   # every sample has a status
+    assert counts["not_converged"] == counts["branch_jump"] == 0  # all classified, none left over
+    # the clutch assembles exactly where its margin is positive: about 16 % do not (Phi(-0.99))
+    cannot = margin <= 0
+    assert 0.15 < cannot.mean() < 0.17
+    assert np.array_equal(r.status == NO_ASSEMBLY, cannot)
+    assert np.all(np.isnan(r.y[:, ~r.ok])) and np.all(np.isfinite(r.y[:, r.ok]))
+
+
+def test_where_the_failed_samples_stopped(clutch, clutch_batch):
+    _, X, r = clutch_batch
+    _, s_star, _ = _closed_form(clutch, X)
+    stuck = r.status == NO_ASSEMBLY
+    # continuation closes a bracket [s_ok, s_bad] of width BRACKET about the boundary: it stops
+    # before s*, mostly within BRACKET of it; the last trial can fail from close by just short of
+    # the fold (where Newton's basin shrinks to nothing), so at most twice that
+    gap = s_star[stuck] - r.reached[stuck]
+    assert np.all(gap >= -1e-9) and np.all(gap <= 2 * BRACKET) and np.mean(gap <= BRACKET) > 0.9
+    assert np.all(np.isnan(r.reached[~stuck]))
+
+
+def test_assembled_samples_have_the_closed_form_angle(clutch, clutch_batch):
+    _, X, r = clutch_batch
+    _, _, phi = _closed_form(clutch, X)
+    got = np.degrees(np.pi / 2 - r.U[clutch.compiled.unknown_names.index("theta")])
+    ok = r.ok
+    # solved to the scaled residual RTOL = 1e-9: the y loop equation's residual is at most RTOL
+    # times its terms' size a + 2e + c (+ the theta term), and theta moves it at the rate
+    # dh/dtheta = (c - e) cos(theta) = (c - e) sin(phi): the angle is known to RTOL size / that
+    # (10 % for the sizes at the reference, which judge every column), large only at the edge
+    a, e, c = (X[clutch.compiled.parameter_names.index(n)][ok] for n in ("a", "e", "c"))
+    sin_phi, theta = np.sin(np.radians(phi[ok])), np.pi / 2 - np.radians(phi[ok])
+    bound = 1.1 * np.degrees(RTOL * (a + 2 * e + c + (c - e) * sin_phi * theta) / ((c - e) * sin_phi))
+    assert np.all(np.abs(got[ok] - phi[ok]) <= bound)
+
+
+def test_monte_carlo_says_which_parameters_push_it_out(clutch):
+    mc = mechtol.monte_carlo(mechtol.solve(clutch), samples=20_000, seed=3)
+    summary = mc.no_assembly
+    assert summary["samples"] == mc.failed["no_assembly"] > 0
+    z = {name: p["mean_z"] for name, p in summary["parameters"].items()}
+    # the margin c - a - 2e: a long hub flat and a large roller push it out, a large bore keeps it in;
+    # a's tolerance dominates the margin's variance (0.0333 of 0.0342 mm), so it moves the most
+    assert z["a"] > 1.0 and z["e"] > 0 and z["c"] < 0 and abs(z["a"]) > abs(z["e"]) + abs(z["c"])
+    assert 0 < summary["reached"]["min"] <= summary["reached"]["mean"] <= summary["reached"]["max"] < 1
+    # where they stopped lies between the nominal design (z = 0) and the sample
+    for p in summary["parameters"].values():
+        assert abs(p["mean_z_reached"]) < abs(p["mean_z"])
+    record = monte_carlo_record(mc)
+    assert record["no_assembly"]["samples"] == summary["samples"]
+
+
+def test_batch_solutions_agree_with_single_solves(problems):
+    # the first pass starts from the DLM prediction and stops at RTOL: the numbers of a tight
+    # single solve, to the solver tolerance (the four-bar is well conditioned: 1e-9 relative)
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    ref = mechtol.solve(model, at={"theta6": 120})
+    X = sample(model, 200, seed=4)
+    r = solve_many(ref, X)
+    for k in range(0, 200, 17):
+        single = mechtol.solve(model, at={"theta6": 120},
+                               parameters=dict(zip(model.compiled.parameter_names, X[:, k])))
+        assert r.y[:, k] == pytest.approx(single.y, rel=1e-9)
+
+
+def test_stacked_positions_are_the_separate_ones(problems):
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    cycle = mechtol.sweep(model, "theta6", [0, 90, 200, 300])
+    X = sample(model, 3000, seed=2)
+    parts = [(Reference.of(cycle.solution(k)), X) for k in range(4)]
+    stacked = solve_stacked(model.compiled, parts)
+    for k in range(4):
+        alone = solve_many(cycle.solution(k), X)
+        assert np.array_equal(stacked[k].y, alone.y) and np.array_equal(stacked[k].status, alone.status)
+
+
+def test_monte_carlo_along_a_sweep_is_the_positions_own(problems):
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    cycle = mechtol.sweep(model, "theta6", [10, 130, 250])
+    runs = monte_carlo_along(cycle, samples=9000, seed=7)
+    for j, run in enumerate(runs):
+        alone = mechtol.monte_carlo(cycle.solution(j), samples=9000, seed=(7, j))
+        assert np.array_equal(run.mean, alone.mean) and np.array_equal(run.covariance, alone.covariance)
+        assert run.inside == alone.inside
+
+
+def test_monte_carlo_along_on_dask_is_the_local_run(problems):
+    pytest.importorskip("dask.distributed")
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    cycle = mechtol.sweep(model, "theta6", [10, 250])
+    local = monte_carlo_along(cycle, samples=20_000, seed=5)
+    dask = monte_carlo_along(cycle, samples=20_000, seed=5, backend="dask")
+    for a, b in zip(local, dask):
+        assert np.array_equal(a.mean, b.mean) and np.array_equal(a.covariance, b.covariance)
