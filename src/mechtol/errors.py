@@ -74,17 +74,17 @@ class ProblemError(MechtolError, ValueError):
 
     def __init__(self, message, *, source=None, table=None, key=None, hint=None):
         self.message = message
-        self.source = source
-        self.table = table
-        self.key = key
+        self.source = _text(source)
+        self.table = _text(table)
+        self.key = _text(key)          # a file's key may be any TOML value (name = -1): kept as text
         self.hint = hint
         super().__init__(message)
 
     def locate(self, *, source=None, table=None, key=None):
         """Fill in the parts of the location that are still unknown; return self."""
-        self.source = self.source or source
-        self.table = self.table or table
-        self.key = self.key or key
+        self.source = self.source or _text(source)
+        self.table = self.table or _text(table)
+        self.key = self.key or _text(key)
         return self
 
     @property
@@ -102,6 +102,11 @@ class ProblemError(MechtolError, ValueError):
         if self.hint:
             text += f" ({self.hint})"
         return text
+
+
+def _text(part):
+    """A part of an error's location as text (None stays None)."""
+    return None if part is None else str(part)
 
 
 class ArgumentError(MechtolError, ValueError):

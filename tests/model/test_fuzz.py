@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import mechtol
 from conftest import PROBLEMS
-from mechtol.errors import MechtolError
+from mechtol.errors import MechtolError, ProblemError
 
 FILES = sorted(p.name for p in PROBLEMS.glob("*.toml") if p.name not in ("stewart.toml",))   # the largest: slow
 TEXTS = {name: (PROBLEMS / name).read_text() for name in FILES}
@@ -36,17 +36,20 @@ def _mutate(text: str, kind: str, k: int, value: str) -> str:
     return text[:a] + value + text[b:]
 
 
-def _check(text: str) -> None:
-    """Loads, solves and linearises to finite numbers, or raises mechtol's own error."""
+def _check(text: str, name: str = "mutated.toml") -> None:
+    """Loads, solves and linearises to finite numbers, or raises mechtol's own error in one line,
+    naming the file when the file is at fault."""
     try:
-        model = mechtol.loads(text)
+        model = mechtol.loads(text, source=name)
         sol = mechtol.solve(model)
         assert np.all(np.isfinite(sol.y)) and np.all(np.isfinite(sol.U))
         sens = mechtol.sensitivity(sol)
         assert np.all(np.isfinite(sens.S))
         assert np.all(np.isfinite(sens.worst_case)) and np.all(np.isfinite(sens.rss))
-    except MechtolError:
-        pass
+    except ProblemError as err:
+        assert str(err).startswith(f"{name}: ") and len(str(err)) > len(name) + 2, str(err)
+    except MechtolError as err:
+        assert str(err).strip() and "Traceback" not in str(err), repr(err)
 
 
 MUTATION = st.tuples(st.sampled_from(FILES), st.sampled_from(["delete", "duplicate", "number", "string"]),
