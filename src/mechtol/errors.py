@@ -23,6 +23,8 @@ from __future__ import annotations
 import contextlib
 import difflib
 import math
+import signal
+import threading
 from collections.abc import Iterable
 
 import numpy as np
@@ -44,6 +46,9 @@ __all__ = [
     "located",
     "checked_number",
     "non_finite",
+    "interrupted",
+    "interrupts_kept",
+    "checkpoint",
 ]
 
 
@@ -260,3 +265,72 @@ def non_finite(names, values, what: str, where: str) -> None:
         raise NonFiniteError(f"{what} {listed} {'is' if len(bad) == 1 else 'are'} not finite at {where}: a "
                              "square root or logarithm of a negative number, an overflow, or a division by zero "
                              "in the model's expressions there")
+
+
+def interrupted(err: BaseException) -> bool:
+    """Whether ``err`` is a Ctrl-C in disguise.
+
+    A KeyboardInterrupt raised while CasADi is computing comes back as CasADi's RuntimeError
+    ("... KeyboardInterrupt"), or, inside numpy's ``__array__`` of a CasADi matrix, as a SystemError
+    with the interrupt as its context. A caller that takes a RuntimeError for a failed solve must ask
+    this first, or the user's interrupt becomes one more failed Newton step.
+
+    >>> interrupted(RuntimeError("Error in Function::call for 'rf' [Newton]: KeyboardInterrupt"))
+    True
+    >>> interrupted(RuntimeError("Error in Function::call for 'rf' [Newton]: NaN detected"))
+    False
+    """
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt) or (isinstance(err, RuntimeError) and "KeyboardInterrupt" in str(err)):
+            return True
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return False
+
+
+
+#: the Ctrl-Cs the handler of :func:`interrupts_kept` noted and no checkpoint has raised yet
+_NOTED: list = []
+
+
+def _note(signum, frame):
+    _NOTED.append(signum)
+    raise KeyboardInterrupt
+
+
+def checkpoint() -> None:
+    """Raise KeyboardInterrupt if a Ctrl-C was noted and swallowed on its way (see :func:`interrupts_kept`)."""
+    if _NOTED:
+        _NOTED.clear()
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def interrupts_kept():
+    """Within the block, a Ctrl-C is noted as well as raised, so that one swallowed on its way is not lost.
+
+    Python raises KeyboardInterrupt wherever the main thread is when the signal is handled, and some
+    places swallow it: CasADi's IPOPT interface catches it (and returns NonIpopt_Exception_Thrown), a
+    weakref callback or ``__del__`` discards it. A noted interrupt is raised again at the next
+    :func:`checkpoint` (the solver core's Newton, between reproduce targets) or when the block ends.
+    Blocks nest; outside the main thread, or under a SIGINT handler of someone else's, the block
+    changes nothing.
+    """
+    ours = signal.getsignal(signal.SIGINT) is _note
+    if threading.current_thread() is not threading.main_thread() or not (
+            ours or signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+        yield
+        return
+    if not ours:
+        _NOTED.clear()
+        signal.signal(signal.SIGINT, _note)
+    try:
+        yield
+    except KeyboardInterrupt:
+        _NOTED.clear()
+        raise
+    finally:
+        if not ours:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+    checkpoint()

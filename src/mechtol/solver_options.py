@@ -1,4 +1,4 @@
-"""The options of every CasADi solver mechtol builds: rootfinders and IPOPT.
+"""The options of every CasADi solver mechtol builds, rootfinders and IPOPT, and the one way IPOPT is called.
 
 One place, so that a tolerance is changed once. Each set is merged as
 ``{**BASE, **specific}``; every solver's own success test is mechtol's, not the
@@ -21,8 +21,10 @@ IPOPT (``casadi.nlpsol``), silent and with its status checked by every caller:
 
 from __future__ import annotations
 
+from .errors import interrupts_kept
+
 __all__ = ["QUIET", "NEWTON", "CORRECTOR", "BATCH_NEWTON", "IPOPT_SILENT", "WORST_CASE", "FORM", "ALLOCATION",
-           "DESIGN"]
+           "DESIGN", "ipopt"]
 
 #: a NaN or an infinity met during a solve is mechtol's to report (it checks every result): CasADi
 #: prints nothing of its own
@@ -37,3 +39,16 @@ FORM = {**IPOPT_SILENT, "ipopt.tol": 1e-12, "ipopt.max_iter": 500}
 ALLOCATION = {**IPOPT_SILENT, "ipopt.tol": 1e-12, "ipopt.max_iter": 3000}
 #: the design NLP (mechtol.analysis.design): its path constraints are distances squared, held tightly
 DESIGN = {**IPOPT_SILENT, "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 3000}
+
+
+def ipopt(solver, **arguments) -> tuple[dict, str]:
+    """Call an IPOPT ``casadi.nlpsol`` and return ``(solution, return_status)``; Ctrl-C stays an interrupt.
+
+    CasADi's IPOPT interface catches the KeyboardInterrupt that a Ctrl-C raises inside its callbacks
+    and returns the status ``NonIpopt_Exception_Thrown``: a caller that tries the next start would
+    swallow the user's interrupt. The solve runs within :func:`mechtol.errors.interrupts_kept`, which
+    raises it again once IPOPT has returned.
+    """
+    with interrupts_kept():
+        solution = solver(**arguments)
+    return solution, solver.stats()["return_status"]

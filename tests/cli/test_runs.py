@@ -23,19 +23,25 @@ def test_two_runs_into_one_results_folder(tmp_path):
 
 
 def test_an_interrupted_run_leaves_complete_files_or_none(tmp_path):
+    # `reproduce all` writes its targets one after another over about a minute: interrupted as soon as
+    # the first summary appears, it has most of them still to do, so the run is cut short for certain
+    from mechtol.reproduce import TARGETS
+
     out = tmp_path / "results"
     run = subprocess.Popen([*MECHTOL, "reproduce", "all", "--out", str(out), "--quiet"], stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(out.glob("*/summary.json")):
         time.sleep(0.05)
+    assert run.poll() is None, "the run ended before it could be interrupted"
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=120)
-    assert run.returncode in (130, 0)          # 0 only if it happened to finish first
-    for summary in out.glob("*/summary.json"):
-        json.loads(summary.read_text())        # every summary present is complete
+    assert run.returncode == 130                       # 128 + SIGINT: it stopped because it was told to
+    assert b"interrupted" in err and b"Traceback" not in err
+    written = list(out.glob("*/summary.json"))
+    assert 1 <= len(written) < len(TARGETS)            # cut short, and what it wrote is kept
+    for summary in written:
+        json.loads(summary.read_text())                # every summary present is complete
     assert not list(out.rglob("*.tmp")) and not list(out.rglob(".*.tmp"))
-    if run.returncode == 130:
-        assert b"interrupted" in err and b"Traceback" not in err
 
 
 @pytest.mark.parametrize("problem", ["fourbar_fig41.toml", "force_gauge.toml"])
@@ -45,3 +51,82 @@ def test_the_same_seed_gives_identical_summaries_across_processes(problems, prob
                               "--seed", "17", "--json"], capture_output=True, text=True, check=True).stdout
         return json.loads(out)["mc"]
     assert json.dumps(mc(), sort_keys=True) == json.dumps(mc(), sort_keys=True)
+
+
+def test_a_ctrl_c_inside_ipopt_stays_an_interrupt():
+    # CasADi's IPOPT interface catches a KeyboardInterrupt raised in its callbacks and returns the
+    # status NonIpopt_Exception_Thrown; mechtol's worst case, FORM, allocation and design would then
+    # try their next start and carry on (a reproduce run once ignored Ctrl-C this way). Here the
+    # objective sends the SIGINT itself, on its fifth evaluation: deterministic, in the main thread.
+    import os
+
+    import casadi
+
+    from mechtol import solver_options
+
+    class Objective(casadi.Callback):
+        def __init__(self):
+            casadi.Callback.__init__(self)
+            self.calls = 0
+            self.construct("objective", {"enable_fd": True})
+
+        def eval(self, arg):
+            self.calls += 1
+            if self.calls == 5:
+                os.kill(os.getpid(), signal.SIGINT)
+            return [(arg[0] - 3) ** 2]
+
+    f = Objective()
+    x = casadi.MX.sym("x")
+    solver = casadi.nlpsol("s", "ipopt", {"x": x, "f": f(x)}, solver_options.IPOPT_SILENT)
+    with pytest.raises(KeyboardInterrupt):
+        solver_options.ipopt(solver, x0=0.0)
+    assert f.calls >= 5
+    # what IPOPT itself makes of it, which the wrapper turns back into the interrupt
+    f.calls = 0
+    solver(x0=0.0)
+    assert solver.stats()["return_status"] == "NonIpopt_Exception_Thrown"
+    # and without an interrupt the wrapper gives the solution and its status
+    f.calls = 10
+    solution, status = solver_options.ipopt(solver, x0=0.0)
+    assert status == "Solve_Succeeded" and float(solution["x"]) == pytest.approx(3.0)
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")    # the swallowing, shown
+def test_an_interrupt_a_weakref_callback_swallowed_is_raised_again():
+    # a Ctrl-C handled while a weakref callback runs (matplotlib's transforms have them) is printed as
+    # "Exception ignored" and lost; a reproduce run once went on to the end that way. Within
+    # interrupts_kept the noted interrupt is raised at the next checkpoint, or when the block ends
+    import os
+    import weakref
+
+    from mechtol.errors import checkpoint, interrupts_kept
+
+    class Thing:
+        pass
+
+    def callback(_):
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10_000):          # the handler runs here, inside the callback
+            pass
+
+    def swallow():
+        thing = Thing()
+        ref = weakref.ref(thing, callback)
+        del thing                        # the callback runs; its KeyboardInterrupt is discarded
+        return ref
+
+    reached = []
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts_kept():
+            swallow()
+            reached.append("after the callback")      # the interrupt did not stop this line
+            checkpoint()
+            reached.append("after the checkpoint")
+    assert reached == ["after the callback"]
+    with pytest.raises(KeyboardInterrupt):             # no checkpoint: the block's end raises it
+        with interrupts_kept():
+            swallow()
+    with interrupts_kept():                            # and nothing is left over for the next block
+        checkpoint()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

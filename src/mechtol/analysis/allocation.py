@@ -380,9 +380,9 @@ class _NLP:
             else:
                 G, F, T = (r.g / ratios) ** 2, r.fixed, T**2 / r.spec.sigma_level**2
             p += [G.ravel(order="F"), F, [T]]
-        sol = self.solver(x0=start / self.tmax, p=np.concatenate(p), lbx=lo / self.tmax, ubx=hi / self.tmax,
-                          ubg=0)
-        return np.array(sol["x"], dtype=float).ravel() * self.tmax, self.solver.stats()["return_status"]
+        sol, status = solver_options.ipopt(self.solver, x0=start / self.tmax, p=np.concatenate(p), lbx=lo / self.tmax,
+                                           ubx=hi / self.tmax, ubg=0)
+        return np.array(sol["x"], dtype=float).ravel() * self.tmax, status
 
 
 def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: int = 0, samples: int = 20_000,

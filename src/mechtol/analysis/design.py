@@ -287,8 +287,7 @@ def design(model: Model, spec: DesignSpec | None = None, *, starts: int = 4, see
         x0 = np.concatenate([start, t0, U0, level0])
         if spec.objective != "allocation_cost":
             x0[-1] = float(np.max(np.array(nlp.errors(start, *[sw.U[k] for k in range(len(values))], *path_u))))
-        sol = nlp.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-        status = nlp.solver.stats()["return_status"]
+        sol, status = solver_options.ipopt(nlp.solver, x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         value = float(sol["f"])
         record.append((status, value if status == "Solve_Succeeded" else None))
         if status == "Solve_Succeeded" and (best is None or value < best[0]):

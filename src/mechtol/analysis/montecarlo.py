@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, checkpoint
 from ..model.distributions import to_parameters, wilson
 from ..model.model import Model
 from ..solver import dask_backend
@@ -265,6 +265,7 @@ def _run(refs, seeds, samples, levels, ellipse_outputs, keep_samples, retry, pro
     if backend == "local":
         parts, done, failed = [], 0, 0
         for batch in batches:
+            checkpoint()                  # a Ctrl-C swallowed on its way stops the run between batches
             part = _solve_items(context, batch)
             parts.append(part)
             done += sum(n for *_, n in batch)

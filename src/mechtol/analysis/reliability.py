@@ -192,8 +192,8 @@ def form(solution: Solution | Model, output: str, limit: float, *, at: Mapping[s
     u0 = (limit - y0) / float(grad @ grad) * grad
     assembled = solve_many(ref, to_parameters(model, u0[:, None]))
     U0 = assembled.U[:, 0] if assembled.ok[0] else ref.U
-    sol = solver(x0=np.concatenate([u0, U0]), p=np.concatenate([ref.q, [limit * c.y_scale[k]]]), lbg=0, ubg=0)
-    status = solver.stats()["return_status"]
+    sol, status = solver_options.ipopt(solver, x0=np.concatenate([u0, U0]),
+                                       p=np.concatenate([ref.q, [limit * c.y_scale[k]]]), lbg=0, ubg=0)
     z = np.array(sol["x"], dtype=float).ravel()
     if status != "Solve_Succeeded":
         raise SolveError(f"FORM for {output} = {limit:g} did not converge: IPOPT returned {status}")

@@ -241,8 +241,9 @@ class _WorstCaseNLP:
         p = np.concatenate([X_nom, q, y0, d, [1.0 if magnitude else 0.0]])
         lbx = np.concatenate([lo, np.full(self.n_u, -np.inf)])
         ubx = np.concatenate([hi, np.full(self.n_u, np.inf)])
-        sol = self.solver(x0=np.concatenate([start_X, start_U]), p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
-        return np.array(sol["x"], dtype=float).ravel(), self.solver.stats()["return_status"]
+        sol, status = solver_options.ipopt(self.solver, x0=np.concatenate([start_X, start_U]), p=p, lbx=lbx, ubx=ubx,
+                                           lbg=self.lbg, ubg=self.ubg)
+        return np.array(sol["x"], dtype=float).ravel(), status
 
 
 def _free(c) -> tuple[np.ndarray, list]:

@@ -17,7 +17,7 @@ import traceback
 import warnings
 
 from .._version import __version__
-from ..errors import MechtolError, ProblemError, SolveError
+from ..errors import MechtolError, ProblemError, SolveError, interrupted, interrupts_kept
 from . import allocate, analyze, design, report, reproduce, sensitivity, solve, sweep
 
 __all__ = ["main"]
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     # dask configures its loggers when imported (later, for --backend dask): tell it through its config
     os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error" if args.quiet else "warning")
     try:
-        with warnings.catch_warnings(record=True) as caught:
+        with interrupts_kept(), warnings.catch_warnings(record=True) as caught:
             # numpy's and matplotlib's warnings are not mechtol's words: every result is checked
             # (a non-finite one is an error of its own), so they go to the log, shown with --debug
             warnings.simplefilter("always")
@@ -110,6 +110,9 @@ def main(argv: list[str] | None = None) -> int:
         print("mechtol: interrupted", file=sys.stderr)
         return 130
     except Exception as err:  # a bug in mechtol: say so, briefly
+        if interrupted(err):
+            print("mechtol: interrupted", file=sys.stderr)
+            return 130
         if args.debug:
             traceback.print_exc()
         print(f"mechtol: internal error: {type(err).__name__}: {err} "

@@ -18,7 +18,7 @@ import logging
 from collections.abc import Iterable
 from pathlib import Path
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, checkpoint
 from ..present.files import write_json
 from . import chapter3, chapter4, chapter5, clearance, compliance, handout, sensitivity, spatial, studies, synthesis
 from .environment import environment
@@ -46,6 +46,7 @@ def run(names: Iterable[str], out: str | Path = "results") -> list[Path]:
                            f"(available: {', '.join(TARGETS)}, all)")
     written = []
     for name in dict.fromkeys(names):
+        checkpoint()
         target = TARGETS[name]
         logger.info("reproducing %s", name)
         written += target.write(target.compute(), Path(out) / name)

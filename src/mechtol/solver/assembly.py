@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import (ArgumentError, AssemblyError, ConvergenceError, ProblemError, ResourceError, SingularError, Stuck,
-                     non_finite)
+                     interrupted, non_finite)
 from ..model.compiled import CompiledModel
 from ..model.model import Model
 from ..tables import html_table
@@ -157,7 +157,9 @@ def _from_guess(model: Model, U0, X, q):
         worst = err.worst
         try:
             involved = involved_unknowns(c, linearize(c, X, U0, q).B, worst)
-        except RuntimeError:
+        except RuntimeError as failure:
+            if interrupted(failure):
+                raise KeyboardInterrupt from None
             involved = []
         detail = ", ".join(f"{eq} ({r:.2g})" for eq, r in worst)
         message = (f"the nominal solve did not converge at {c.format_at(q)} from the guesses: "

@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import ConvergenceError, SingularError, Stuck
+from ..errors import ConvergenceError, SingularError, Stuck, checkpoint, interrupted
 
 __all__ = ["RTOL", "PRECISE", "COND_LIMIT", "COND_WARN", "Linearization", "linearize", "condition", "condition_limit",
            "null_unknowns", "newton", "involved_unknowns", "walk", "off_branch", "wrap_angle"]
@@ -152,13 +152,16 @@ def newton(c, U0, X, q, corrector: bool = False) -> tuple[np.ndarray, float, Lin
 
     ``corrector``: the continuation corrector (fewer iterations) instead of the full solve.
     """
+    checkpoint()                     # every solve and continuation step: a swallowed Ctrl-C stops here
     if c.rootfinder is None:
         lin = linearize(c, X, U0, q)
         return U0, 0.0, lin
     solver = c.corrector if corrector else c.rootfinder
     try:
         U = np.array(solver(U0, np.concatenate([X, q])), dtype=float).ravel()
-    except RuntimeError as err:  # NaN/Inf in an evaluation (sqrt of a negative, ...)
+    except RuntimeError as err:  # NaN/Inf in an evaluation (sqrt of a negative, ...), or a Ctrl-C
+        if interrupted(err):
+            raise KeyboardInterrupt from None
         raise ConvergenceError(f"Newton failed: {str(err).splitlines()[-1]}") from None
     if not np.all(np.isfinite(U)):
         raise ConvergenceError("Newton returned a non-finite value")
