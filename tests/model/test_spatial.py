@@ -6,6 +6,7 @@ K1 cos phi + K2 sin phi = K3 (see the file's header); the references below evalu
 """
 
 import json
+import dataclasses
 import math
 
 import numpy as np
@@ -344,6 +345,15 @@ def test_allocation_on_a_spatial_point(rssr):
     assert 0.2 * (1 - 1e-9) <= band.normal_error.max() <= 0.2 / math.cos(math.radians(2.5))
     check = mechtol.verify(rssr, result, samples=4000, seed=3)["path"]
     assert check.samples == 4000 and check.worst_position is not None
+    # the spec is 3 sigma: the allocation promises P(|Z| <= 3) inside, and at the limit the worst
+    # position's yield is that, within its binomial standard error (4 of them)
+    target = math.erf(3 / math.sqrt(2))
+    assert check.target == pytest.approx(target, rel=1e-12)
+    assert check.passed and abs(check.inside - target) < 4 * math.sqrt(target * (1 - target) / 4000)
+    # tolerances 1.5 times wider put the limit at 2 sigma (95.4 %): the same check must fail
+    wider = dataclasses.replace(result, tolerances={n: 1.5 * v for n, v in result.tolerances.items()})
+    loose = mechtol.verify(rssr, wider, samples=4000, seed=3)["path"]
+    assert not loose.passed and loose.inside < target - 0.02
 
 
 def test_optimize_normal_on_a_spatial_path(rssr):

@@ -460,8 +460,8 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
             else:   # where the yield is significantly below the promise (the test of verify()),
                     # the deviation Monte Carlo finds at the promised yield
                 worst = 0.0
-                for j, k in enumerate(_positions(r, positions)):
-                    dev = np.abs(_deviations(m, r, k, samples, (seed, done, j))[0])
+                for k in _positions(r, positions, t, ratios):
+                    dev = np.abs(_deviations(m, r, k, samples, (seed, done, k // r.stride))[0])
                     _, _, upper = wilson(int(np.count_nonzero(dev <= r.spec.limit)), len(dev))
                     if upper < _target(r.spec):
                         worst = max(worst, float(np.quantile(dev, _target(r.spec))))
@@ -521,12 +521,16 @@ def _vertex_worst(m, rows: _Linearised) -> float:
     return worst
 
 
-def _positions(rows: _Linearised, positions: int):
-    """The rows (one per position: the first of its directions) a nonlinear check visits."""
+def _positions(rows: _Linearised, positions: int, t, ratios):
+    """The rows (one per position: the first of its directions) a nonlinear check visits: ``positions``
+    evenly spread ones and the one where the spec's linear quantity is largest at tolerances t, where
+    the spec is active (a check that missed it would pass tolerances that fail there)."""
     if rows.spec.over is None:
         return [0]
     n = len(rows.values) // rows.stride
-    return [int(k) * rows.stride for k in np.unique(np.linspace(0, n - 1, min(positions, n)).round().astype(int))]
+    spread = np.linspace(0, n - 1, min(positions, n)).round().astype(int)
+    worst = int(np.argmax(rows.achieved(np.asarray(t, dtype=float), ratios))) // rows.stride
+    return [int(k) * rows.stride for k in np.unique(np.append(spread, worst))]
 
 
 def _deviations(m, rows: _Linearised, k: int, samples: int, seed) -> tuple[np.ndarray, dict]:
@@ -557,7 +561,8 @@ def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed
 
     Worst-case specs: vertex enumeration at every position of the spec; passed if
     the largest deviation is within the limit. Statistical and normal specs: seeded
-    Monte Carlo (at ``positions`` evenly spread positions of a swept spec); the
+    Monte Carlo (at ``positions`` evenly spread positions of a swept spec, and at the position where
+    the first-order model puts the spec's quantity highest, where the allocation makes it active); the
     fraction within the limit is compared with the target P(|Z| <= n) of a normal
     variable at the spec's sigma level; passed if the target lies at or below the
     upper end of the 95 % Wilson interval of every position (the yield is not
@@ -574,8 +579,11 @@ def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed
             continue
         target = _target(spec)
         results = []
-        for j, k in enumerate(_positions(rows, positions)):
-            dev, failed = _deviations(m, rows, k, samples, (seed, j))
+        at = [allocation.tolerances[n] for n in allocation.parameters]
+        for k in _positions(rows, positions, at, allocation.ratios):
+            # seeded by the position's index in the sweep: a position draws the same samples
+            # whichever others are checked beside it
+            dev, failed = _deviations(m, rows, k, samples, (seed, k // rows.stride))
             frac, lo, hi = wilson(int(np.count_nonzero(np.abs(dev) <= spec.limit)), len(dev))
             results.append(PositionCheck(None if spec.over is None else float(rows.values[k]), frac, lo, hi, failed))
         worst = min(results, key=lambda r: r.inside)
