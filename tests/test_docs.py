@@ -12,13 +12,25 @@ import mechtol
 
 MODULES = sorted(m.name for m in pkgutil.walk_packages(mechtol.__path__, "mechtol.")
                  if not m.name.endswith("__main__"))
+#: the modules with a runnable ``>>>`` example: only these are counted, so a module without one is
+#: not a test that passes for nothing (test_how_many_modules_have_examples says how many have one)
+WITH_EXAMPLES = [name for name in MODULES
+                 if any(not example.options.get(doctest.SKIP)
+                        for test in doctest.DocTestFinder().find(importlib.import_module(name))
+                        for example in test.examples)]
 
 
-@pytest.mark.parametrize("name", MODULES)
+@pytest.mark.parametrize("name", WITH_EXAMPLES)
 def test_docstring_examples(name):
     module = importlib.import_module(name)
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_how_many_modules_have_examples():
+    # a floor, raised as examples are added: an example deleted (or turned into +SKIP) shows here
+    without = sorted(set(MODULES) - set(WITH_EXAMPLES))
+    assert len(WITH_EXAMPLES) >= 33, f"{len(WITH_EXAMPLES)} modules with examples; none in {', '.join(without)}"
 
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -62,11 +62,37 @@ def test_infeasible_spec_is_a_clear_error():
     assert "Traceback" not in message and "IPOPT" not in message
 
 
+def _lagrange(b, T, n=3.0, k=3.0, fixed_variance=0.0):
+    """min sum b_j/t_j s.t. n sqrt(sum (t_j/k)^2 + fixed_variance) = T: t_j = R b_j^(1/3) / sqrt(sum b_i^(2/3))
+    with R = k sqrt((T/n)^2 - fixed_variance) (Lagrange multipliers)."""
+    R = k * math.sqrt((T / n) ** 2 - fixed_variance)
+    return [R * bj ** (1 / 3) / math.sqrt(sum(bi ** (2 / 3) for bi in b)) for bj in b]
+
+
 def test_fixed_parameters_use_up_the_budget():
-    m, _ = stack(limit=0.25)
-    m.parameter("housing", 5.0, tol=0.3)        # toleranced, not allocated, and never in the stack
-    r = allocate(m)                             # it does not move the gap: no effect
-    assert r.specs["fit"].achieved <= 0.25 * (1 + 1e-9)
+    # a toleranced parameter without a cost model is not allocated, but its variance is part of the
+    # stack: the allocated ones share what is left, (T/n)^2 - sigma_h^2 (a wrong allocation that
+    # ignored it would give the Lagrange optimum of the stack without it, and miss the spec)
+    b, T = (1.0, 8.0, 27.0), 0.25
+    m = mechtol.Model("stack with a housing")
+    names = [f"x{k}" for k in range(3)]
+    for name, bj in zip(names, b):
+        m.parameter(name, 10.0, tol=0.1)
+        m.cost(name, "reciprocal", a=0.0, b=bj, t_min=1e-5, t_max=10.0)
+    m.parameter("housing", 50.0, tol=0.1)           # sigma 0.1/3, held
+    m.unknown("gap", 0.0)
+    m.equation("gap = housing - x0 - x1 - x2")
+    m.output("gap", "gap")
+    m.spec("fit", "statistical", output="gap", limit=T, sigma_level=3)
+    r = allocate(m)
+    assert "housing" not in r.tolerances
+    assert [r.tolerances[x] for x in names] == pytest.approx(_lagrange(b, T, fixed_variance=(0.1 / 3) ** 2),
+                                                             rel=1e-6)
+    # a toleranced parameter that does not move the output takes nothing from the budget
+    m2, names2 = stack(b, limit=T)
+    m2.parameter("unused", 5.0, tol=0.3)
+    r2 = allocate(m2)
+    assert [r2.tolerances[x] for x in names2] == pytest.approx(_lagrange(b, T), rel=1e-6)
 
 
 def test_verification_of_a_linear_stack():

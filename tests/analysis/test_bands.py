@@ -1,5 +1,7 @@
 """Cycle error bands (thesis Figure 4.4)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -40,10 +42,14 @@ def test_tangent_is_the_derivative_of_the_path(band):
 
 def test_monte_carlo_check(band):
     model = band.sweep.model
-    check = check_band(model, band, [0, 50], samples=10_000, seed=3)
-    z = (check.normal_error - band.normal_error[[0, 50]]) / check.standard_error
+    n = 10_000
+    check = check_band(model, band, [0, 50], samples=n, seed=3)
+    # the standard error of an n-sigma spread estimated from n normal samples: n sigma / sqrt(2 (n - 1)),
+    # taken from the band (the linear model), not from the check under test
+    se = band.normal_error[[0, 50]] / math.sqrt(2 * (n - 1))
+    assert check.standard_error == pytest.approx(se, rel=0.05)
     # seeded; 4 standard errors of an estimated standard deviation
-    assert np.all(np.abs(z) < 4)
+    assert np.all(np.abs(check.normal_error - band.normal_error[[0, 50]]) < 4 * se)
 
 
 def test_worst_case_normal_is_the_vertices_largest_normal_deviation(problems):

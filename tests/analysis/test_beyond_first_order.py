@@ -7,6 +7,7 @@ import pytest
 from scipy import stats
 
 import mechtol
+from closed_forms import FIG41_NAMES, fig41_point, hessian_diagonal
 from mechtol.analysis.ellipse import contour_yield
 from mechtol.analysis.moments import second_order
 from mechtol.analysis.montecarlo import monte_carlo, sample
@@ -185,12 +186,29 @@ def test_second_order_through_the_rootfinder():
 
 
 def test_second_order_on_the_fourbar_all_ten(problems):
-    # issue 7: against Monte Carlo on fourbar_fig41 with all ten lengths toleranced
+    # issue 7: fourbar_fig41 with all ten lengths toleranced. The mean shift of P is
+    # (1/2) sum_i d2P/dx_i^2 sigma_i^2 for independent normals: here its Hessian comes from the
+    # mechanism solved by circle intersections (tests/closed_forms.py) and central differences,
+    # not from CasADi; then a Monte Carlo large enough to resolve the shift of P.y
     model = mechtol.load(problems / "fourbar_fig41_all10.toml")
+    x0 = np.array([model.parameters[n].nominal for n in FIG41_NAMES])
+    sigma = np.array([model.parameters[n].sigma for n in FIG41_NAMES])
+    theta6 = math.radians(model.inputs["theta6"].value)
+    # step 1e-3 cm: truncation (h^2/12) times the fourth derivative, ~1e-7 of each entry; round-off
+    # 4 eps |P| / h^2 ~ 1e-8
+    hessian = hessian_diagonal(lambda x: fig41_point(x, theta6), x0, 1e-3)
+    closed = 0.5 * sigma**2 @ hessian
     r = second_order(model)
-    mc = monte_carlo(model, samples=200_000, seed=12)
-    se = mc.std / math.sqrt(200_000)
-    assert np.all(np.abs((mc.mean - mc.nominal) - r.mean_shift) < 4 * se)
+    assert r.mean_shift == pytest.approx(closed, rel=1e-4)
+    n = 2_000_000
+    mc = monte_carlo(model, samples=n, seed=12)
+    se = mc.std / math.sqrt(n)
+    shift = mc.mean - mc.nominal
+    # within 4 standard errors of the closed form (fourth-order terms are ~sigma^2 smaller still)
+    assert np.all(np.abs(shift - closed) < 4 * se)
+    # P.y's shift is resolved: -4.2e-4 cm, about nine standard errors from zero, and of the closed
+    # form's sign; P.x's (-0.9e-4 cm, two standard errors) is not, at any affordable sample size
+    assert abs(closed[1]) > 8 * se[1] and np.sign(shift[1]) == np.sign(closed[1]) and abs(shift[1]) > 4 * se[1]
     assert mc.std == pytest.approx(r.std, rel=0.01)
 
 

@@ -61,6 +61,29 @@ def test_intervals_hold_the_exact_values():
     assert ci["std"][0] <= sigma <= ci["std"][1]
     assert ci["skewness"][0] <= 0 <= ci["skewness"][1]
     assert ci["kurtosis"][0] <= 3 <= ci["kurtosis"][1]
+    # and they are as wide as a normal sample's: 1.96 times sigma/sqrt(n), sigma/sqrt(2n), sqrt(6/n),
+    # sqrt(24/n) (the estimated sigma and kurtosis in them move the widths by well under 5 %)
+    n, z = 100_000, stats.norm.ppf(0.975)
+    for key, se in (("mean", sigma / math.sqrt(n)), ("std", sigma / math.sqrt(2 * n)),
+                    ("skewness", math.sqrt(6 / n)), ("kurtosis", math.sqrt(24 / n))):
+        assert (ci[key][1] - ci[key][0]) / 2 == pytest.approx(z * se, rel=0.05), key
+
+
+def test_samples_needed_deliver_their_precision():
+    # what the sample sizes are for, by simulation (seeded): with needed_for_std(0.05) normal samples
+    # the std lies within 5 % of sigma in 95 % of runs; with needed_for_fraction(0.2, 0.05) samples a
+    # 5 % reject rate within 20 % of itself in 95 % of runs (each within 4 binomial standard errors
+    # of 2000 runs, plus the normal approximation's own error of a few tenths of a per cent)
+    rng = np.random.default_rng(21)
+    runs = 2000
+    n = needed_for_std(0.05)
+    s = rng.standard_normal((runs, n)).std(axis=1, ddof=1)
+    share = np.mean(np.abs(s - 1) < 0.05)
+    assert abs(share - 0.95) < 4 * math.sqrt(0.95 * 0.05 / runs) + 0.005
+    n = needed_for_fraction(0.2, 0.05)
+    p = rng.binomial(n, 0.05, runs) / n
+    share = np.mean(np.abs(p / 0.05 - 1) < 0.2)
+    assert abs(share - 0.95) < 4 * math.sqrt(0.95 * 0.05 / runs) + 0.005
 
 
 def test_samples_needed():
@@ -111,10 +134,18 @@ def test_capability_and_fitted_tail_of_the_stack(problems):
     model = mechtol.load(problems / "linear_stack.toml")
     result = mechtol.compare(mechtol.solve(model), methods=["dlm", "mc"], samples=100_000, seed=11)
     cap = result.capability["gap"]
-    sigma = float(result.sensitivity.rss[0])
-    assert cap.cp == pytest.approx((0.65 - 0.35) / (6 * sigma), rel=1e-12)
+    # the gap's sigma from the declared distributions (problems/linear_stack.toml): housing tol/3,
+    # a sigma 0.02, b uniform tol/sqrt(3), c triangular tol/sqrt(6)
+    sigma = math.sqrt((0.10 / 3) ** 2 + 0.02**2 + 0.05**2 / 3 + 0.04**2 / 6)
+    cp = (0.65 - 0.35) / (6 * sigma)
+    assert cap.cp == pytest.approx(cp, rel=1e-12)
     mcm = cap.methods["monte_carlo"]
-    assert mcm["cp_ci"][0] < mcm["cp"] < mcm["cp_ci"][1]
+    # the samples' Cp: within 4 of its standard errors, Cp/sqrt(2n) to first order, of the exact one;
+    # the 95 % interval holds it, and is 2 x 1.96 of those standard errors wide (Bissell, 5 %)
+    n = 100_000
+    assert abs(mcm["cp"] - cp) < 4 * cp / math.sqrt(2 * n)
+    assert mcm["cp_ci"][0] < cp < mcm["cp_ci"][1]
+    assert mcm["cp_ci"][1] - mcm["cp_ci"][0] == pytest.approx(2 * 1.96 * cp / math.sqrt(2 * (n - 1)), rel=0.05)
     # the fitted tail against the samples' own reject count: within its Wilson interval
     r = result.rejects["gap"]
     assert r.fitted_family is not None and r.mc[1] <= r.fitted <= r.mc[2]

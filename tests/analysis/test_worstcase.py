@@ -1,9 +1,13 @@
 """Worst case through the nonlinear equations: vertices and IPOPT (thesis Section 4.3.3)."""
 
+import math
+
 import numpy as np
 import pytest
+import scipy.optimize
 
 import mechtol
+from closed_forms import FIG41_NAMES, fig41_point
 from mechtol.analysis.worstcase import optimize, vertices
 from mechtol.errors import MechtolError
 
@@ -30,10 +34,31 @@ def test_optimum_is_the_best_vertex(fourbar):
     assert signs == v.signs[best].tolist()
 
 
-def test_optimum_never_below_a_start(fourbar):
+def test_optimum_against_an_independent_optimum(fourbar):
+    # the largest |P - P0| over the tolerance box, found a second way: scipy's L-BFGS-B on the
+    # mechanism solved by circle intersections (tests/closed_forms.py), from the nominal and seven
+    # seeded random starts; no CasADi, no IPOPT, no vertex list. It catches an optimize() that
+    # returns the best of its starts without optimizing, or stops at a local optimum
+    names = FIG41_NAMES
+    x0 = np.array([fourbar.parameters[n].nominal for n in names])
+    tol = np.array([fourbar.parameters[n].tol or 0.0 for n in names])
+    theta6 = math.radians(fourbar.inputs["theta6"].value)
+    p0 = fig41_point(x0, theta6)
+
+    def minus_squared(x):
+        return -float(np.sum((fig41_point(x, theta6) - p0) ** 2))
+
+    rng = np.random.default_rng(5)
+    starts = [x0] + [x0 + rng.uniform(-1, 1, len(x0)) * tol for _ in range(7)]
+    best = min((scipy.optimize.minimize(minus_squared, s, method="L-BFGS-B", bounds=list(zip(x0 - tol, x0 + tol)),
+                                        options={"ftol": 1e-15, "gtol": 1e-12}) for s in starts),
+               key=lambda r: r.fun)
     opt = optimize(fourbar, outputs=POINT)
-    values = [val for status, val in opt.starts if val is not None]
-    assert opt.magnitude**2 == pytest.approx(max(values), rel=1e-12)
+    # both end at the same vertex of the box: equal to the round-off of the two solves
+    assert opt.magnitude == pytest.approx(math.sqrt(-best.fun), rel=1e-10)
+    # the optimum IPOPT reports is the closed form's deviation at its parameters
+    at = np.array([opt.parameters.get(n, fourbar.parameters[n].nominal) for n in names])
+    assert opt.deviation == pytest.approx(fig41_point(at, theta6) - p0, abs=1e-10)
 
 
 def test_direction_objectives(problems):
@@ -80,4 +105,7 @@ def test_nlp_is_built_once(problems):
     solvers = {k: v for k, v in model.compiled.cache.items() if k[0] == "worst_case"}
     optimize(model, at={"theta6": 200})
     optimize(model, objective="normal")
-    assert {k: v for k, v in model.compiled.cache.items() if k[0] == "worst_case"} == solvers
+    after = {k: v for k, v in model.compiled.cache.items() if k[0] == "worst_case"}
+    # one NLP, built by the first call and the same object after three
+    assert len(solvers) == 1 and after.keys() == solvers.keys()
+    assert all(after[k] is solvers[k] for k in solvers)

@@ -1,6 +1,7 @@
 """The command line, in-process (``main(argv)``), against the CLI contract."""
 
 import json
+import math
 import sys
 
 import pytest
@@ -170,7 +171,9 @@ def test_analyze_json_schema(capsys, problems):
     mc = data["mc"]
     assert mc["samples"] == 5000 and mc["failed"] == {"not_converged": 0, "branch_jump": 0, "no_assembly": 0}
     frac, lo, hi = mc["inside"]["3"]
-    assert lo <= frac <= hi
+    # the 3-sigma yield of a bivariate normal, chi2(9, 2 dof) = 1 - exp(-4.5), within the seeded
+    # 95 % interval of 5000 samples
+    assert lo <= 1 - math.exp(-4.5) <= hi
     assert set(data["timing_s"]) == {"dlm", "vertex", "optimize", "mc"}
 
 

@@ -10,10 +10,11 @@ from mechtol.compliant import beams
 from mechtol.errors import MechtolError
 
 
-def elastica(P, L=1.0, EI=1.0):
+def elastica(P, L=1.0, EI=1.0, *, root_curvature=False):
     """Shooting on the root curvature: EI theta'' = -P cos(theta), theta(0) = 0, theta'(L) = 0.
 
-    Returns (delta, a, theta0): tip deflection, horizontal tip position, tip angle.
+    Returns (delta, a, theta0): tip deflection, horizontal tip position, tip angle; with
+    ``root_curvature`` also theta'(0), the curvature where the beam is clamped.
     """
     def rhs(s, y):
         theta, kappa, x, z = y
@@ -26,7 +27,7 @@ def elastica(P, L=1.0, EI=1.0):
     k0 = optimize.brentq(end_curvature, 0.0, P * L / EI * 1.0001 + 1e-12, xtol=1e-15)
     sol = integrate.solve_ivp(rhs, (0, L), [0.0, k0, 0.0, 0.0], rtol=1e-12, atol=1e-14)
     theta, _, x, z = sol.y[:, -1]
-    return z, x, theta
+    return (z, x, theta, k0) if root_curvature else (z, x, theta)
 
 
 @pytest.mark.parametrize("P", [0.05, 0.5, 1.0, 2.0, 5.0, 10.0])
@@ -61,15 +62,21 @@ def test_load_and_deflection_are_inverse():
         assert beams.end_loaded(c.load, 150.0, 1234.0).deflection == pytest.approx(x * 150, rel=1e-11)
 
 
-def test_root_stress():
-    c = beams.end_loaded(2.0, 1.0, 1.0)
+@pytest.mark.parametrize("P", [0.5, 2.0, 8.0])
+def test_root_stress(P):
+    # the bending stress at the clamp is M c / I with M = EI times the root curvature: here the
+    # curvature comes from shooting the elastica's ODE (not the moment P a of the elliptic solution),
+    # and the section is a w x h rectangle, c = h/2, I = w h^3/12, EI = 1
+    c = beams.end_loaded(P, 1.0, 1.0)
     w, h = 0.5, 0.2
-    assert c.root_stress(w, h) == pytest.approx(6 * 2.0 * c.horizontal / (w * h * h), rel=1e-15)
+    *_, kappa0 = elastica(P, root_curvature=True)
+    assert c.root_stress(w, h) == pytest.approx(1.0 * kappa0 * (h / 2) / (w * h**3 / 12), rel=1e-8)
 
 
-@pytest.mark.parametrize("bad", [dict(delta=-1, L=1, EI=1), dict(delta=2, L=1, EI=1), dict(delta=0.1, L=0, EI=1)])
-def test_bad_arguments(bad):
-    with pytest.raises(MechtolError):
+@pytest.mark.parametrize("bad, says", [(dict(delta=-1, L=1, EI=1), "delta"), (dict(delta=2, L=1, EI=1), "deflection"),
+                                       (dict(delta=0.1, L=0, EI=1), "L")])
+def test_bad_arguments(bad, says):
+    with pytest.raises(MechtolError, match=says):
         beams.end_deflected(**bad)
 
 

@@ -1,9 +1,13 @@
 """Property-based tests (hypothesis): the loader round-trips, linear stacks agree with their
-closed forms by every method, and the parser never raises anything but ProblemError."""
+closed forms by every method, and the parser and the loader raise nothing but a ProblemError
+that names where: the expression or its offending piece; the file, the table and the key."""
 
 import keyword
 import math
+import re
+import unicodedata
 
+import casadi
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given, settings
@@ -72,34 +76,77 @@ def test_every_method_agrees_on_a_linear_stack(stack, seed):
     assert abs(mc.std[0] / rss - 1) < 5 / math.sqrt(2 * n)
 
 
-symbols = {"x": mechtol.model.expression.casadi.SX.sym("x"), "y": mechtol.model.expression.casadi.SX.sym("y")}
+symbols = {"x": casadi.SX.sym("x"), "y": casadi.SX.sym("y")}
+
+
+def _parsed_or_named(text):
+    """parse() gives a CasADi expression, or a ProblemError whose message quotes the expression or the
+    offending piece of it (as written, or as Python normalises names, NFKC), or says it is empty."""
+    try:
+        expression = parse(text, symbols)
+    except ProblemError as err:
+        message, normal = str(err), unicodedata.normalize("NFKC", text)
+        if not text.strip():
+            assert "empty" in message
+            return
+        quoted = re.findall(r"'([^']+)'", message)
+        assert text.strip() in message or normal.strip() in message or any(q in normal for q in quoted), message
+    else:
+        assert isinstance(expression, casadi.SX) and expression.shape == (1, 1)
 
 
 @settings(max_examples=400, deadline=None)
 @given(st.text(max_size=60))
-def test_the_parser_only_raises_problem_errors(text):
-    try:
-        parse(text, symbols)
-    except ProblemError:
-        pass
+def test_the_parser_gives_an_expression_or_names_the_fault(text):
+    _parsed_or_named(text)
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.text(alphabet="xy+-*/^()0123456789.@= sincoqrtpdeg,_[]'\"", max_size=40))
 def test_the_parser_on_near_miss_expressions(text):
-    try:
-        parse(text, symbols)
-    except ProblemError:
-        pass
+    _parsed_or_named(text)
 
 
 @settings(max_examples=200, deadline=None)
 @given(st.text(max_size=200))
-def test_the_loader_only_raises_problem_errors(text):
+def test_the_loader_names_the_file_of_any_text(text):
     try:
-        mechtol.loads(text)
-    except ProblemError:
-        pass
+        mechtol.loads(text, source="random.toml")
+    except ProblemError as err:
+        assert str(err).startswith("random.toml: ")
+
+
+TABLES = ["problem", "parameters", "inputs", "unknowns", "derived", "equations", "outputs", "specs", "clearances",
+          "allocation", "correlation"]
+_keys = st.sampled_from(["r1", "r2", "theta", "x", "y", "name", "nominal", "tol", "guess", "value", "unit", "expr"])
+_scalars = st.one_of(st.integers(-3, 10), st.floats(-10, 10, allow_nan=False),
+                     st.sampled_from(['"r1"', '"deg"', '"r1 + x"', '"sqrt("', '"x = r1"', '"r1 @ theta"', "true"]))
+_values = st.one_of(_scalars, st.dictionaries(_keys, _scalars, max_size=3))
+
+
+def _toml_value(v):
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    return v if isinstance(v, str) else repr(v)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.dictionaries(st.sampled_from(TABLES), st.dictionaries(_keys, _values, min_size=1, max_size=3),
+                       min_size=1, max_size=4))
+def test_the_loader_names_the_table_and_key_at_fault(tables):
+    # valid TOML with the format's own tables and plausible keys: most such files are wrong, and the
+    # message must name the file and, where it blames a table and key, ones the file has
+    text = "\n".join(f"[{name}]\n" + "\n".join(f"{k} = {_toml_value(v)}" for k, v in entries.items())
+                     for name, entries in tables.items())
+    try:
+        mechtol.loads(text, source="random.toml")
+    except ProblemError as err:
+        message = str(err)
+        assert message.startswith("random.toml: ")
+        if err.table is not None:
+            assert f"[{err.table}]" in message and err.table in tables, message
+            if err.key is not None:
+                assert err.key.split(".")[0] in tables[err.table] and err.key in message, message
 
 
 @pytest.mark.parametrize("name", ["or", "lambda", "if", "None", "match"])

@@ -43,18 +43,27 @@ def test_fig4_3_monte_carlo(fig43):
     se = math.sqrt(0.98889 * 0.01111 / thesis.FIG_4_3_SAMPLES)
     assert abs(frac - thesis.FIG_4_3_EXPECTED) < 4 * se
     assert abs(frac - thesis.FIG_4_3_MC_INSIDE) < 4 * se
-    assert lo < frac < hi
+    assert lo < thesis.FIG_4_3_EXPECTED < hi
     assert fig43["expected_3sigma"] == pytest.approx(thesis.FIG_4_3_EXPECTED, abs=5e-6)
     assert fig43["mc"]["solved"] == thesis.FIG_4_3_SAMPLES
 
 
 def test_fig4_3_ellipse(fig43):
     e = fig43["ellipse"]
+    # (4.19)-(4.20) from the thesis' own Appendix A matrix (columns r1..r4, sigma 0.01 cm), not from
+    # mechtol's: each printed entry carries +-0.0005, which moves V_ij by at most
+    # sum_k sigma^2 (|S_ik| + |S_jk| + 0.0005) 0.0005
+    S = np.array(thesis.APPENDIX_A_S)[:, :4]
+    sigma2, d = 0.01**2, thesis.APPENDIX_A_ROUNDING
+    V_thesis = sigma2 * S @ S.T
+    slack = sigma2 * (np.abs(S).sum(axis=1)[:, None] + np.abs(S).sum(axis=1)[None, :] + 4 * d) * d
     V = np.array(e["covariance"])
+    assert np.all(np.abs(V - V_thesis) <= slack)
     w = np.linalg.eigvalsh(V)
     assert [e["V2"], e["V1"]] == pytest.approx(w.tolist(), rel=1e-9)
-    # the RSS box is 3 sigma of each coordinate (4.18)
-    assert fig43["rss_box"] == pytest.approx((3 * np.sqrt(np.diag(V))).tolist(), rel=1e-12)
+    # the RSS box is 3 sigma of each coordinate (4.18): the printed rounding moves sigma by at most
+    # 0.0005 / 0.641, 0.08 %, of an entry
+    assert fig43["rss_box"] == pytest.approx((3 * np.sqrt(np.diag(V_thesis))).tolist(), rel=1e-3)
 
 
 def test_fig4_4_band():
@@ -86,5 +95,10 @@ def test_linear_vertices_lie_within_six_sigma():
     s = mechtol.sensitivity(mechtol.solve(model))
     S = s.S[:, :4]
     e = Ellipse(np.zeros(2), s.covariance)
-    levels = [e.sigma_level(S @ (np.array(v) * 0.03)) for v in itertools.product((-1, 1), repeat=4)]
+    vertices = [np.array(v) * 0.03 for v in itertools.product((-1, 1), repeat=4)]
+    levels = [e.sigma_level(S @ v) for v in vertices]
     assert max(levels) <= 6.0 + 1e-12
+    # each level is the Mahalanobis length sqrt(d^T V^-1 d) of d = S v, by numpy (V = S diag(sigma^2) S^T)
+    V = S @ np.diag(np.full(4, 0.01**2)) @ S.T
+    mahalanobis = [math.sqrt((S @ v) @ np.linalg.solve(V, S @ v)) for v in vertices]
+    assert levels == pytest.approx(mahalanobis, rel=1e-9)

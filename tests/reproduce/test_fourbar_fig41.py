@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import mechtol
+from closed_forms import FIG41_NAMES, FIG41_SIDES, fig41
 from mechtol.reproduce import thesis
 
 
@@ -45,30 +46,6 @@ def test_dlm_box(at120):
     assert np.allclose(s.contribution.sum(axis=1), 1.0)
 
 
-def _circles(c1, r1, c2, r2, side):
-    """Intersection of two circles; ``side`` (+1/-1) picks the point left/right of c1 -> c2."""
-    d = np.hypot(*(c2 - c1))
-    a = (r1**2 - r2**2 + d**2) / (2 * d)
-    h = math.sqrt(r1**2 - a**2)
-    e = (c2 - c1) / d
-    n = np.array([-e[1], e[0]])
-    return c1 + a * e + side * h * n
-
-
-def _closed_form(p, theta6, sides):
-    """The mechanism assembled by circle intersections: an independent solution."""
-    O2, O4 = np.zeros(2), np.array([p["r1"], 0.0])
-    C = np.array([-p["r5"], 0.0]) + p["r6"] * np.array([math.cos(theta6), math.sin(theta6)])
-    D = _circles(O2, p["r8"], C, p["r7"], sides[0])      # joint of r7 on link 2
-    th2 = math.atan2(D[1], D[0])
-    A = p["r2"] * np.array([math.cos(th2), math.sin(th2)])
-    B = _circles(A, p["r3"], O4, p["r4"], sides[1])
-    th3 = math.atan2(*(B - A)[::-1])
-    th4 = math.atan2(*(B - O4)[::-1])
-    th7 = math.atan2(*(D - C)[::-1])
-    return np.degrees([th2, th3, th4, th7])
-
-
 def test_continuation_over_the_full_cycle(model):
     # issue 2: theta2 stays between about 56 and 100 deg and never jumps branch; checked
     # against the closed-form assembly on the nominal branch at all 100 crank positions
@@ -76,14 +53,15 @@ def test_continuation_over_the_full_cycle(model):
     assert len(cycle) == 100
     th2 = cycle.unknown("theta2")
     assert 56 < th2.min() < 57 and 99 < th2.max() < 100
-    p = {n: prm.nominal for n, prm in model.parameters.items()}
+    X = [model.parameters[n].nominal for n in FIG41_NAMES]
     # which intersection is the nominal branch: pick the sides that reproduce 120 deg
     nominal = mechtol.solve(model, at={"theta6": 120})
     want = np.array([nominal.unknowns[n] for n in ("theta2", "theta3", "theta4", "theta7")])
     sides = min(((a, b) for a in (1, -1) for b in (1, -1)),
-                key=lambda s: np.abs(_closed_form(p, math.radians(120), s) - want).max())
+                key=lambda s: np.abs(np.degrees(fig41(X, math.radians(120), s)[0]) - want).max())
+    assert sides == FIG41_SIDES
     for k, t6 in enumerate(cycle.values):
-        exact = _closed_form(p, math.radians(t6), sides)
+        exact = np.degrees(fig41(X, math.radians(t6), sides)[0])
         got = np.array([cycle.unknown(n)[k] for n in ("theta2", "theta3", "theta4", "theta7")])
         # Newton to 1e-9 relative residual: angles agree to far better than 1e-6 deg
         assert np.abs((got - exact + 180) % 360 - 180).max() < 1e-6, t6
