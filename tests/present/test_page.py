@@ -78,14 +78,23 @@ def test_every_image_decodes(page):
         assert img.shape[0] > 100 and img.shape[1] > 100 and np.ptp(img) > 0      # not blank
 
 
+#: the names a Chromium goes by; .ci/run installs Debian's `chromium` where it can (README, Tests)
+BROWSERS = ("chromium", "chromium-browser", "google-chrome")
+#: headless, offline: no sandbox (CI runs as root), no GPU, and none of the background connections a
+#: closed network refuses; a fresh profile each run
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+
+
 def test_page_renders_in_chromium(page, tmp_path):
-    browser = next((shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
+    browser = next((shutil.which(b) for b in BROWSERS if shutil.which(b)), None)
     if browser is None:
-        pytest.skip("Chromium is not installed here (apt-get install chromium): the page is checked by its parse")
+        pytest.skip("no Chromium here (chromium, chromium-browser or google-chrome; .ci/run installs Debian's "
+                    "chromium as root): the page is checked by its parse")
     html_file = tmp_path / "report.html"
     html_file.write_text(page, encoding="utf-8")
     png = tmp_path / "shot.png"
-    subprocess.run([browser, "--headless", "--disable-gpu", "--no-sandbox", f"--screenshot={png}",
+    subprocess.run([browser, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={png}",
                     "--window-size=1200,12000", html_file.as_uri()], check=True, capture_output=True, timeout=120)
     img = matplotlib.image.imread(png)
     assert np.ptp(img) > 0
