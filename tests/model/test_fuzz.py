@@ -77,3 +77,61 @@ def test_the_mutations_do_something():
     text = TEXTS["slider_crank.toml"]
     assert _mutate(text, "number", 0, "nan") != text and _mutate(text, "string", 3, '"sqrt(-1)"') != text
     assert _mutate(text, "delete", 5, "") != text and _mutate(text, "duplicate", 5, "") != text
+
+
+# issue 25: every number of the tables that only some commands read ([design], [allocation], [specs],
+# [model_form], [clearances], [features]) replaced by a wrong one: the file loads, and the command
+# that reads the table runs or ends in mechtol's own error naming the file and the table
+WRONG = ['"pi/0"', '"x"', "true", "nan", "inf", "-1", "0", "[1, 2]", "1e308", "-1e-320"]
+FEATURE = TEXTS["slider_crank_clearance.toml"].replace(
+    '"-crank_pin"', '"-crank_pin", "zone"').replace("[inputs]", "[features]\nzone = { flatness = 0.01, normal = 30 }\n\n[inputs]")
+RADIAL = TEXTS["slider_crank_clearance.toml"].replace('crank_pin = { pin = "d_pin", hole = "d_hole", model = "random" }',
+                                                     'crank_pin = { radial = 0.025, model = "random" }')
+TABLE_FILES = {"design": ("fourbar_fig41_design.toml", None), "allocation": ("slider_crank_clearance.toml", None),
+               "specs": ("fourbar_fig41.toml", None), "model_form": ("parallel_compliant.toml", None),
+               "clearances": ("radial", RADIAL), "features": ("features", FEATURE)}
+
+
+def _numeric_mutations():
+    cases = []
+    for table, (name, text) in TABLE_FILES.items():
+        text = text or TEXTS[name]
+        found = re.search(r"^\[" + table + r"\]\n(.*?)(?=^\[|\Z)", text, re.S | re.M)
+        head, section, tail = text[:found.start(1)], found.group(1), text[found.end(1):]
+        for line in (line for line in section.splitlines() if "=" in line and not line.startswith("#")):
+            code = line.split("#")[0]
+            for k, m in enumerate(NUMBER.finditer(code)):
+                for wrong in WRONG:
+                    mutated = code[:m.start()] + wrong + code[m.end():]
+                    cases.append(pytest.param(table, head + section.replace(line, mutated, 1) + tail,
+                                              id=f"{table}-{line.split('=')[0].strip()}-{k}-{wrong}"))
+    return cases
+
+
+def _read_the_table(model, table):
+    """Run what reads the table: allocation for [allocation] and [specs], the design's own check,
+    a solve and a sensitivity for the others (a clearance, a zone and a model-form band are in them)."""
+    if table in ("allocation", "specs"):
+        mechtol.allocate(model)
+    elif table == "design":
+        model.check_design(model.design_spec)
+    else:
+        mechtol.compare(mechtol.solve(model), methods=("dlm",))
+
+
+@pytest.mark.parametrize("table, text", _numeric_mutations())
+def test_a_wrong_number_in_a_table_is_mechtols_own_error(table, text):
+    try:
+        _read_the_table(mechtol.loads(text, source="mutated.toml"), table)
+    except ProblemError as err:
+        # found while loading: the file named; found by the analysis (the API has no file, the CLI
+        # adds it): the table
+        assert f"[{table}]" in str(err) and (str(err).startswith("mutated.toml: ") or err.source is None), str(err)
+    except MechtolError as err:
+        assert str(err).strip(), repr(err)
+
+
+def test_the_numeric_mutations_reach_every_table():
+    tables = {p.values[0] for p in _numeric_mutations()}
+    assert tables == set(TABLE_FILES)
+    assert mechtol.loads(FEATURE).features["zone"].kind == "flatness"

@@ -420,6 +420,10 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
     lo = np.array([model.costs[n].t_min for n in names])
     hi = np.array([model.costs[n].t_max for n in names])
     rows = [_linearise(model, model.specs[s], names) for s in chosen]
+    for r in rows:   # a statistical limit enters squared: one whose square overflows is no limit to allocate to
+        if r.spec.kind != "worst_case" and not abs(r.spec.limit / r.spec.sigma_level) < 1e150:
+            raise AllocationError(f"spec '{r.spec.name}': its limit {r.spec.limit:g} is too large to allocate "
+                                  "against (a tolerance stack it could bind does not exist)")
     for r in rows:   # feasibility: the tightest tolerances must meet every spec
         a = r.achieved(lo, ratios)
         if np.any(a > r.spec.limit * (1 + 1e-9)):

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ProblemError
 from .dlm import Sensitivity
 
 __all__ = ["ModelForm", "model_form"]
@@ -78,6 +79,11 @@ def model_form(sensitivity: Sensitivity, bounds: Mapping[str, tuple[float, float
     cols = [sensitivity.parameter_names.index(n) for n in names]
     S = sensitivity.S[:, cols]
     width = np.array([hi - lo for lo, hi in bounds.values()], dtype=float)
-    band = np.abs(S) @ (width / 2)
-    sigma = np.sqrt((S**2) @ (width / math.sqrt(12)) ** 2)
+    with np.errstate(over="ignore", invalid="ignore"):
+        band = np.abs(S) @ (width / 2)
+        sigma = np.sqrt((S**2) @ (width / math.sqrt(12)) ** 2)
+        widest = names[int(np.argmax(np.abs(S).max(axis=0) * width))] if names else None
+    if not (np.all(np.isfinite(band)) and np.all(np.isfinite(sigma))):
+        raise ProblemError(f"the model-form band is not a finite number: bounds {bounds[widest]} are too wide "
+                           "for an output's sensitivity", table="model_form", key=widest)
     return ModelForm(sensitivity.output_names, names, dict(bounds), S, band, sigma, sensitivity.rss)

@@ -33,7 +33,7 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from ..errors import ProblemError, did_you_mean
+from ..errors import ProblemError, checked_number, did_you_mean, located
 from .declarations import DesignSpec
 from .model import Model
 
@@ -277,13 +277,22 @@ def _design(table: Mapping) -> DesignSpec:
             raise ProblemError(f"write [lo, hi], lo < hi, got {b!r}", table="design", key=f"variables.{name}")
         out[name] = (float(b[0]), float(b[1]))
     at = table.get("at", [])
-    if not isinstance(at, Sequence) or isinstance(at, str) or not all(isinstance(v, (int, float)) for v in at):
+    if not isinstance(at, Sequence) or isinstance(at, str):
         raise ProblemError("at = [input values, ...]", table="design", key="at")
+    with located("design", "at"):
+        at = tuple(checked_number(v, "each of at") for v in at)
     within = table.get("within")
-    if within is not None and not (isinstance(within, (int, float)) and within > 0):
-        raise ProblemError("within must be a positive number", table="design", key="within")
-    if within is not None and not at:
-        raise ProblemError("within needs the positions it holds at: at = [...]", table="design", key="at")
+    if within is not None:
+        with located("design", "within"):
+            within = checked_number(within, "within", positive=True)
+        if not at:
+            raise ProblemError("within needs the positions it holds at: at = [...]", table="design", key="at")
+    with located("design", "sigma_level"):
+        sigma_level = checked_number(table.get("sigma_level", 3.0), "sigma_level", positive=True)
+    with located("design", "margin"):
+        margin = checked_number(table.get("margin", 0.25), "margin")
+        if not 0 <= margin < 1:
+            raise ProblemError(f"margin is the fraction of today's det(dh/dU) kept at every position, "
+                               f"0 <= margin < 1, got {margin:g}")
     return DesignSpec(out, str(table.get("objective", "max_normal_error")), table.get("point"), table.get("over"),
-                      float(table.get("sigma_level", 3.0)), None if within is None else float(within),
-                      tuple(float(v) for v in at), float(table.get("margin", 0.25)))
+                      sigma_level, within, at, margin)
