@@ -150,3 +150,31 @@ def test_cli_allocate(capsys, problems):
     assert data["baseline_costs"]["scaled"] > data["cost"]
     code = main(["allocate", str(problems / "linear_stack.toml")])
     assert code == 2 and "no parameter has a cost model" in capsys.readouterr().err
+
+
+def test_reallocation_and_verification_are_one_decision(problems, capsys):
+    # issue 25: `allocate --iterations 3 --verify` (the README's example) ended with its own check
+    # FAILED, the re-allocation's test and the verification drawing other samples. Now the
+    # re-allocation checks with verify()'s test and samples: the final tolerances pass, and
+    # verify() with the same seed gives the same check
+    import json
+
+    from mechtol.cli import main
+
+    model = mechtol.load(problems / "fourbar_fig41.toml")
+    r = allocate(model, iterations=3, samples=20_000, seed=0)
+    assert r.verified is True and r.unverified is None
+    again = verify(model, r, samples=20_000, seed=0)["path"]
+    assert again == r.checks["path"]
+    assert main(["allocate", str(problems / "fourbar_fig41.toml"), "--iterations", "3", "--verify", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["verified"] is True and record["verification"]["path"]["passed"] is True
+
+
+def test_reallocation_that_runs_out_says_so(problems):
+    # all ten lengths need more than one re-allocation (their second-order effect on the normal
+    # error): with one allowed, the result says it is not verified, and why
+    model = mechtol.load(problems / "fourbar_fig41_all10.toml")
+    r = allocate(model, iterations=1, samples=20_000, seed=6)
+    assert r.verified is None and "after 1 re-allocation the nonlinear check still fails for path" in r.unverified
+    assert not r.checks["path"].passed

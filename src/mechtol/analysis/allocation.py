@@ -20,7 +20,8 @@ The constraints are then linear or convex quadratic in t and the usual costs
 convex and decreasing, so IPOPT (through CasADi) finds the global optimum. The
 nonlinear truth is checked afterwards by :func:`verify` (vertex enumeration for
 worst-case specs, seeded Monte Carlo for statistical ones); ``iterations``
-re-allocates against tightened worst-case limits when the vertices exceed them.
+re-allocates against limits tightened where that check fails, and the result says whether
+the final tolerances pass it.
 
 Every allocation is set beside two baselines: (a) the declared tolerances
 scaled by one common factor until the specs are met, (b) tolerances that make
@@ -129,7 +130,9 @@ class Allocation:
     ``specs`` holds each spec at the allocated tolerances, ``baselines`` the two baselines
     (``scaled``, ``equal_contribution``), ``declared`` the declared tolerances for comparison;
     ``effective_limits`` the limits the linearised problem was finally solved for (tightened
-    by ``iterations`` re-allocations).
+    by ``iterations`` re-allocations). With re-allocation asked for, ``checks`` is the nonlinear
+    check of the final tolerances (what :func:`verify` gives with the same samples and seed),
+    ``verified`` whether it passed, and ``unverified`` why not where it did not.
     """
 
     parameters: tuple
@@ -144,6 +147,9 @@ class Allocation:
     rows: list = field(default_factory=list, repr=False)
     ratios: np.ndarray = field(default=None, repr=False)
     effective_limits: dict = field(default_factory=dict)
+    checks: dict | None = None
+    verified: bool | None = None
+    unverified: str | None = None
 
     def _repr_html_(self) -> str:
         rows = [[n, self.declared.tolerances[n], t, self.costs[n]] for n, t in self.tolerances.items()]
@@ -394,11 +400,13 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
     specs : sequence of str, optional
         The specs to meet; default: all of the model's.
     iterations : int
-        After allocating, check each spec through the nonlinear equations (worst case:
-        vertex enumeration; statistical and normal: the deviation that seeded Monte Carlo,
-        ``samples`` at ``positions`` positions, finds at the promised yield) and, where it
-        exceeds the limit, re-allocate against a limit tightened by that ratio; at most
-        this many times. Without it the allocation rests on the DLM alone.
+        After allocating, check each spec through the nonlinear equations with :func:`verify`'s
+        test (``samples`` at ``positions`` positions, ``seed``) and, where it fails, re-allocate
+        against a limit tightened by the ratio of the limit to what the check found (worst case:
+        the vertices' largest deviation; statistical and normal: the deviation Monte Carlo finds
+        at the promised yield); at most this many times. The final tolerances are checked too: the
+        result says whether they pass (``verified``) and, if not, why. Without it the allocation
+        rests on the DLM alone.
 
     Raises
     ------
@@ -442,7 +450,7 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
     declared = np.array([model.parameters[n].sigma * r if model.parameters[n].toleranced else model.costs[n].t_max
                          for n, r in zip(names, ratios)])
     limits = {r.spec.name: r.spec.limit for r in rows}     # what the NLP is asked for
-    done = 0
+    done, checks, verified, unverified = 0, None, None, None
     while True:
         t, status = nlp(rows, ratios, lo, hi, np.clip(declared, lo, hi), limits)
         if status != "Solve_Succeeded":
@@ -454,26 +462,25 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
         factor = _largest_factor(asked, t, ratios, lo, hi)
         if factor is not None and factor < 1:
             t = np.clip(t * factor, lo, hi)
-        if done >= iterations:
+        if iterations == 0:
             break
-        tightened = False
         m = model.with_tolerances(dict(zip(names, t)))     # one model (and compilation) a pass
-        for r in rows:
-            if r.spec.kind == "worst_case":
-                worst = _vertex_worst(m, r)
-            else:   # where the yield is significantly below the promise (the test of verify()),
-                    # the deviation Monte Carlo finds at the promised yield
-                worst = 0.0
-                for k in _positions(r, positions, t, ratios):
-                    dev = np.abs(_deviations(m, r, k, samples, (seed, done, k // r.stride))[0])
-                    _, _, upper = wilson(int(np.count_nonzero(dev <= r.spec.limit)), len(dev))
-                    if upper < _target(r.spec):
-                        worst = max(worst, float(np.quantile(dev, _target(r.spec))))
-            if worst > r.spec.limit * (1 + 1e-9):
-                limits[r.spec.name] *= r.spec.limit / worst
-                tightened = True
-        if not tightened:
+        checks, found = _check(m, rows, samples, seed, positions, t, ratios)
+        failing = [r for r in rows if not checks[r.spec.name].passed]
+        if not failing:
+            verified = True
             break
+        if done >= iterations:
+            unverified = (f"after {done} re-allocation{'s' * (done != 1)} the nonlinear check still fails for "
+                          + ", ".join(r.spec.name for r in failing) + " (more iterations may mend it)")
+            break
+        mendable = [r for r in failing if found.get(r.spec.name, 0.0) > r.spec.limit * (1 + 1e-9)]
+        if not mendable:
+            unverified = ("the nonlinear check fails for " + ", ".join(r.spec.name for r in failing)
+                          + " because samples did not assemble, which tighter tolerances on these limits cannot mend")
+            break
+        for r in mendable:
+            limits[r.spec.name] *= r.spec.limit / found[r.spec.name]
         done += 1
     total, costs = _cost(model, names, t)
     # the baselines meet the same (possibly tightened) limits as the allocation
@@ -488,7 +495,7 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
                       status, baselines,
                       Declared(dict(zip(names, declared.tolist())), declared_cost,
                                _spec_report(rows, np.clip(declared, lo, hi), ratios)),
-                      done, rows, ratios, dict(limits))
+                      done, rows, ratios, dict(limits), checks, verified, unverified)
 
 
 def _with_limits(rows, limits) -> list[_Linearised]:
@@ -571,27 +578,40 @@ def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed
     variable at the spec's sigma level; passed if the target lies at or below the
     upper end of the 95 % Wilson interval of every position (the yield is not
     significantly below the target). A normal spec measures each sample's deviation
-    along the unit normal of the path at its position, as Figure 4.4's check does.
+    along the unit normal of the path at its position, as Figure 4.4's check does. The
+    test :func:`allocate` re-allocates by (the same samples for the same seed).
     """
     m = model.with_tolerances(allocation.tolerances)
-    out = {}
-    for rows in allocation.rows:
-        spec = rows.spec
+    at = np.array([allocation.tolerances[n] for n in allocation.parameters])
+    return _check(m, allocation.rows, samples, seed, positions, at, allocation.ratios)[0]
+
+
+def _check(m, rows, samples, seed, positions, t, ratios) -> tuple[dict, dict]:
+    """The nonlinear check of every spec in model m (its tolerances t), and what it found of each:
+    the vertices' largest deviation, or the largest deviation at the promised yield over the
+    positions significantly below it (0 where none is)."""
+    checks, found = {}, {}
+    for rows_ in rows:
+        spec = rows_.spec
         if spec.kind == "worst_case":
-            worst = _vertex_worst(m, rows)
-            out[spec.name] = VertexCheck(spec.limit, worst, bool(worst <= spec.limit * (1 + 1e-9)), len(rows.values))
+            worst = _vertex_worst(m, rows_)
+            checks[spec.name] = VertexCheck(spec.limit, worst, bool(worst <= spec.limit * (1 + 1e-9)),
+                                            len(rows_.values))
+            found[spec.name] = worst
             continue
         target = _target(spec)
-        results = []
-        at = [allocation.tolerances[n] for n in allocation.parameters]
-        for k in _positions(rows, positions, at, allocation.ratios):
+        results, beyond = [], 0.0
+        for k in _positions(rows_, positions, t, ratios):
             # seeded by the position's index in the sweep: a position draws the same samples
-            # whichever others are checked beside it
-            dev, failed = _deviations(m, rows, k, samples, (seed, k // rows.stride))
+            # whichever others are checked beside it, in every pass of allocate and in verify
+            dev, failed = _deviations(m, rows_, k, samples, (seed, k // rows_.stride))
             frac, lo, hi = wilson(int(np.count_nonzero(np.abs(dev) <= spec.limit)), len(dev))
-            results.append(PositionCheck(None if spec.over is None else float(rows.values[k]), frac, lo, hi, failed))
+            results.append(PositionCheck(None if spec.over is None else float(rows_.values[k]), frac, lo, hi, failed))
+            if hi < target and len(dev):
+                beyond = max(beyond, float(np.quantile(np.abs(dev), target)))
         worst = min(results, key=lambda r: r.inside)
         passed = bool(all(r.high >= target for r in results) and not any(sum(r.failed.values()) for r in results))
-        out[spec.name] = MonteCarloCheck(samples, seed, target, spec.limit, worst.at, worst.inside,
-                                         (worst.low, worst.high), passed, tuple(results))
-    return out
+        checks[spec.name] = MonteCarloCheck(samples, seed, target, spec.limit, worst.at, worst.inside,
+                                            (worst.low, worst.high), passed, tuple(results))
+        found[spec.name] = beyond
+    return checks, found

@@ -21,7 +21,8 @@ def add_parser(sub):
     p.add_argument("problem", metavar="PROBLEM", help="problem file with [allocation] and [specs]")
     p.add_argument("--iterations", type=int, default=0, metavar="K",
                    help="re-allocate up to K times against limits tightened where the nonlinear check "
-                        "finds them exceeded (default 0: the DLM alone)")
+                        "(the one --verify makes, with the same samples) fails; the final tolerances are "
+                        "checked too (default 0: the DLM alone)")
     p.add_argument("--verify", action="store_true", help="check the allocation through the nonlinear equations")
     p.add_argument("--samples", type=positive_int, default=20_000, metavar="N",
                    help="Monte Carlo samples per checked position (default 20000)")
@@ -35,6 +36,9 @@ def run(args) -> int:
     if args.iterations < 0:
         raise ArgumentError("--iterations must be 0 or more")
     result = allocate(model, iterations=args.iterations, samples=args.samples, seed=args.seed)
-    checked = verify(model, result, samples=args.samples, seed=args.seed + 1) if args.verify else None
+    checked = None
+    if args.verify:   # re-allocation already checked the final tolerances with the same samples and test
+        checked = result.checks if result.checks is not None else verify(model, result, samples=args.samples,
+                                                                            seed=args.seed)
     record = {"problem": model.name, **allocation_record(result, checked)}
     return emit(args, model, record, allocation_text)

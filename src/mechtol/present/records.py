@@ -183,6 +183,8 @@ def allocation_record(allocation, verification=None) -> dict:
         "specs": {k: spec_result_record(s) for k, s in allocation.specs.items()},
         "effective_limits": {k: number(v) for k, v in allocation.effective_limits.items()},
         "iterations": allocation.iterations,
+        "verified": allocation.verified,
+        "unverified": allocation.unverified,
         "status": allocation.status,
         "declared": {"tolerances": allocation.declared.tolerances, "cost": allocation.declared.cost,
                      "specs": {k: spec_result_record(s) for k, s in allocation.declared.specs.items()}},

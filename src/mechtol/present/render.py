@@ -275,6 +275,10 @@ def allocation_text(model, record) -> str:
             lines.append(f"check {name}: Monte Carlo, {v['samples']} samples per position, worst {pct(v['inside'], 5)} % "
                          f"within {fmt(v['limit'], 5)} (95 % CI {pct(lo, 5)} - {pct(hi, 5)}) against the target "
                          f"{pct(v['target'], 5)} %: {'passed' if v['passed'] else 'FAILED'}")
+    if record.get("verified"):
+        lines.append("the final tolerances pass the nonlinear check the re-allocation makes")
+    elif record.get("unverified"):
+        lines.append(f"not verified: {record['unverified']}")
     return "\n".join(lines)
 
 
