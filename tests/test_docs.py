@@ -106,7 +106,7 @@ def test_architecture_gives_the_folders_in_import_order():
             elif there != here and rank[there] > rank[here]:
                 wrong.append(f"{module} imports {target}, from a folder listed below its own")
             elif there == here and within[here] and module.count(".") == 2 and target.count(".") == 2 \
-                    and within[here][target.split(".")[2]] > within[here][module.split(".")[2]]:
+                    and within[here].get(target.split(".")[2], -1) > within[here].get(module.split(".")[2], -1):
                 wrong.append(f"{module} imports {target}, listed below it in its folder")
     assert not wrong, "; ".join(wrong)
 

@@ -22,8 +22,8 @@ from .analysis.dlm import Sensitivity, sensitivity, sensitivity_along
 from .analysis.ellipse import Ellipse
 from .analysis.moments import SecondOrder, second_order
 from .analysis.montecarlo import MonteCarlo, monte_carlo
-from .analysis.reliability import (Exceedance, MostProbablePoint, Rejects, form, importance_sampling, probability_below,
-                                   rejects)
+from .analysis.form import DesignPoints, MostProbablePoint, design_points, form
+from .analysis.reliability import Exceedance, Rejects, importance_sampling, probability_below, rejects
 from .analysis.worstcase import Optimum, Vertices, optimize, vertices
 from .errors import (AllocationError, ArgumentError, AssemblyError, ConvergenceError, MechtolError, ProblemError,
                      SingularError, SolveError)
@@ -37,11 +37,11 @@ __all__ = [
     "Model", "load", "loads", "solve", "sweep", "Solution", "Sweep",
     # analyses: each takes a Solution (error_band: a Sweep)
     "sensitivity", "sensitivity_along", "vertices", "optimize", "monte_carlo", "second_order",
-    "probability_below", "form", "importance_sampling", "rejects", "compare", "error_band", "check_band",
+    "probability_below", "form", "design_points", "importance_sampling", "rejects", "compare", "error_band", "check_band",
     "allocate", "verify",
     # their results
     "Sensitivity", "Ellipse", "Vertices", "Optimum", "MonteCarlo", "SecondOrder", "Exceedance",
-    "MostProbablePoint", "Rejects", "Comparison", "Band", "BandCheck", "Allocation",
+    "MostProbablePoint", "DesignPoints", "Rejects", "Comparison", "Band", "BandCheck", "Allocation",
     # errors
     "MechtolError", "ProblemError", "ArgumentError", "AllocationError", "SolveError", "ConvergenceError",
     "AssemblyError", "SingularError", "__version__",

@@ -11,7 +11,8 @@ from closed_forms import FIG41_NAMES, fig41_point, hessian_diagonal
 from mechtol.analysis.ellipse import contour_yield
 from mechtol.analysis.moments import second_order
 from mechtol.analysis.montecarlo import monte_carlo, sample
-from mechtol.analysis.reliability import form, importance_sampling, rejects
+from mechtol.analysis.form import form
+from mechtol.analysis.reliability import importance_sampling, rejects
 from mechtol.errors import ProblemError
 
 SIGMA = np.array([0.1, 0.2, 0.15])

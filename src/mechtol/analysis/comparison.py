@@ -179,11 +179,12 @@ def compare(solution: Solution | Model, at: Mapping[str, float] | None = None, *
     if limited:
         t = time.perf_counter()
         mc = results.get("mc")
-        results["rejects"] = rejects(sol, samples=0, mc_values=None if mc is None else mc.values)
+        results["rejects"] = rejects(sol, samples=0, mc_values=None if mc is None else mc.values,
+                                     mc_normals=None if mc is None else mc.normals)
         try:
             second = second_order(sol)
-        except MechtolError:          # (rejects says why in its notes)
-            second = None
+        except MechtolError as err:   # said in the record and on the page, not only in rejects' notes
+            second, skipped["second_order"] = None, str(err)
         results["capability"] = capability(sol, [o for o in model.outputs.values() if o.lsl is not None
                                                  or o.usl is not None], sensitivity=sens, second=second, mc=mc)
         timing["rejects"] = time.perf_counter() - t

@@ -65,8 +65,8 @@ def _blocks(samples: int, seed) -> list:
     return seed_sequence(seed).spawn(-(-samples // BLOCK))
 
 
-def _sample_block(model, seq, n: int, design: str = "random") -> np.ndarray:
-    """One block's parameter sets (n_parameters x n, internal units), n <= BLOCK.
+def _normals_block(model, seq, n: int, design: str = "random") -> np.ndarray | None:
+    """One block's standard normals (draws x n), n <= BLOCK; None for a model with nothing to draw.
 
     A block always draws BLOCK standard normals per parameter, in the sampling ``design``
     (:mod:`mechtol.solver.sampling`): sample k never depends on how many samples were asked for, nor
@@ -74,9 +74,21 @@ def _sample_block(model, seq, n: int, design: str = "random") -> np.ndarray:
     """
     c = model.compiled
     if not c.draws:
-        return np.repeat(c.nominal[:, None], n, axis=1)
+        return None
     # one parameter's BLOCK normals after another (a joint's two after the parameters'): row by row
-    return to_parameters(model, standard_normals(design, seq, c.draws, BLOCK)[:, :n])
+    return standard_normals(design, seq, c.draws, BLOCK)[:, :n]
+
+
+def _parameters(model, u, n: int) -> np.ndarray:
+    """The parameter sets (n_parameters x n, internal units) of a block's normals u."""
+    if u is None:
+        return np.repeat(model.compiled.nominal[:, None], n, axis=1)
+    return to_parameters(model, u)
+
+
+def _sample_block(model, seq, n: int, design: str = "random") -> np.ndarray:
+    """One block's parameter sets (n_parameters x n, internal units), n <= BLOCK."""
+    return _parameters(model, _normals_block(model, seq, n, design), n)
 
 
 def sample(model: Model, samples: int, seed: int | tuple[int, ...], sampling: str = "random") -> np.ndarray:
@@ -141,6 +153,9 @@ class MonteCarlo:
         output has 0 and 3), merged block by block.
     sampling : str
         The design the samples were drawn in (:mod:`mechtol.solver.sampling`).
+    normals : ndarray or None
+        The solved samples' standard normals (solved x draws, rows as ``values``), when asked for:
+        where a failed one lies in standard normal space (FORM starts from the nearest).
     """
 
     samples: int
@@ -162,6 +177,7 @@ class MonteCarlo:
     skewness: np.ndarray | None = None
     kurtosis: np.ndarray | None = None
     sampling: str = "random"
+    normals: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def failure_rate(self) -> float:
@@ -300,10 +316,12 @@ def _solve_items(context: _Context, items) -> list:
     """Sample, solve (stacked in one batch) and summarise work items (position, block, seed, n)."""
     model = context.refs[0].model
     c = model.compiled
-    X = [_sample_block(model, seq, n, context.plans[0].design) for _, _, seq, n in items]
+    u = [_normals_block(model, seq, n, context.plans[0].design) for _, _, seq, n in items]
+    X = [_parameters(model, uj, n) for uj, (*_, n) in zip(u, items)]
     results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)],
                             retry=context.plans[0].retry)
-    return [_block(context.refs[j], context.plans[j], r, Xj) for (j, *_), r, Xj in zip(items, results, X)]
+    return [_block(context.refs[j], context.plans[j], r, Xj, uj)
+            for (j, *_), r, Xj, uj in zip(items, results, X, u)]
 
 
 def _plan(ref, idx, levels, retry, keep, design="random") -> _Plan:
@@ -345,7 +363,8 @@ def _summary(ref, plan, stats, samples, seed, names, idx, say_where) -> MonteCar
     return MonteCarlo(samples, solved, total.failed, total.recovered, c.output_names, nominal, mean,
                       np.sqrt(np.diag(cov)), cov, inside, expected, names, seed,
                       np.concatenate(total.values) if plan.keep else None, hist, total.boundary.summary(c),
-                      skewness, kurtosis, plan.design)
+                      skewness, kurtosis, plan.design,
+                      np.concatenate(total.normals) if plan.keep and total.normals else None)
 
 
 @dataclass(frozen=True)
@@ -440,6 +459,7 @@ class _Stats:
     recovered: dict
     values: list
     boundary: _Boundary
+    normals: list = field(default_factory=list)
 
     def merge(self, other: _Stats) -> _Stats:
         n = self.n + other.n
@@ -459,10 +479,10 @@ class _Stats:
                       [None if a is None else a + b for a, b in zip(self.hist, other.hist)],
                       {k: self.failed[k] + other.failed[k] for k in self.failed},
                       {k: self.recovered[k] + other.recovered[k] for k in self.recovered},
-                      self.values + other.values, self.boundary.merge(other.boundary))
+                      self.values + other.values, self.boundary.merge(other.boundary), self.normals + other.normals)
 
 
-def _block(ref, plan: _Plan, result, X) -> _Stats:
+def _block(ref, plan: _Plan, result, X, u=None) -> _Stats:
     """The running statistics of one block's solved columns (``result`` of the columns ``X``)."""
     c = ref.compiled
     ok = result.ok
@@ -480,5 +500,6 @@ def _block(ref, plan: _Plan, result, X) -> _Stats:
         m2 = np.einsum("ki,ij,kj->k", e, inverse, e)
         inside = np.array([np.count_nonzero(m2 <= lv * lv) for lv in plan.levels], dtype=np.int64)
     hist = [None if edges is None else _histogram(y[:, j], edges) for j, edges in enumerate(plan.edges)]
+    kept = [(u if ok.all() else u[:, ok]).T] if plan.keep and u is not None else []
     return _Stats(k, mean, M2, M3, M4, inside, hist, result.failed(), dict(result.retried), [y] if plan.keep else [],
-                  _Boundary.of(c, ref.X, X, result.reached))
+                  _Boundary.of(c, ref.X, X, result.reached), kept)

@@ -30,28 +30,26 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-import casadi
 import numpy as np
 from scipy import special
 
-from .. import solver_options
-from ..errors import MechtolError, SolveError
+from ..errors import MechtolError
 from ..model import clearances
-from ..model.distributions import standard_map, to_parameters, wilson
+from ..model.distributions import to_parameters, wilson
 from ..model.model import Model
 from ..solver.assembly import Solution, model_of, solution_of
 from ..solver.batch import solve_many
-from ..solver.newton import newton
 from ..solver.sampling import seed_sequence
 from .capability import johnson_fit
 from .dlm import sensitivity
+from .form import design_points, series_probability
 from .moments import second_order
 from .montecarlo import monte_carlo
 
-__all__ = ["interference", "Exceedance", "probability_below", "MostProbablePoint", "form",
-           "ImportanceSample", "importance_sampling", "Rejects", "rejects"]
+__all__ = ["interference", "Exceedance", "probability_below", "ImportanceSample", "importance_sampling", "Rejects",
+           "rejects", "disagreements", "DISAGREEMENT"]
 
 
 def interference(load_mean: float, load_sigma: float, strength_mean: float, strength_sigma: float) -> float:
@@ -115,98 +113,7 @@ def probability_below(solution: Solution | Model, output: str, limit: float = 0.
     return Exceedance(output, float(limit), nominal, sigma, first, mc, samples, failed)
 
 
-# -- the most probable point (FORM) and importance sampling ----------------------------------
-
-
-@dataclass(frozen=True)
-class MostProbablePoint:
-    """The first-order reliability method for one limit of one output.
-
-    Attributes
-    ----------
-    output, limit, side : str, float, str
-        ``side`` "upper" (failure: output > limit) or "lower" (output < limit).
-    beta : float
-        The reliability index: the distance of the most probable failure point from the
-        origin of standard normal space (negative if the mean design already fails).
-    probability : float
-        Phi(-beta).
-    u : ndarray
-        The point in standard normal space; ``parameters``: it in declared units.
-    status : str
-        IPOPT's return status.
-    """
-
-    output: str
-    limit: float
-    side: str
-    beta: float
-    probability: float
-    u: np.ndarray
-    parameters: dict
-    status: str
-
-
-def _form_nlp(model, output):
-    """min |u|^2 / 2 subject to h = 0 and y = limit (a parameter), built once per model and output."""
-    def build():
-        u, X, varied = standard_map(model)
-        U = casadi.SX.sym("U", c.U.shape[0])
-        q = casadi.SX.sym("q", c.q.shape[0])
-        limit = casadi.SX.sym("limit")
-        y = c.output(X, U, q)[c.index("outputs", output)]
-        nlp = {"x": casadi.vertcat(u, U), "p": casadi.vertcat(q, limit), "f": 0.5 * casadi.dot(u, u),
-               "g": casadi.vertcat(c.residual(X, U, q), y - limit)}
-        return casadi.nlpsol("form", "ipopt", nlp, solver_options.FORM), len(varied)
-
-    c = model.compiled
-    return c.memo(("form", output), build)
-
-
-def form(solution: Solution | Model, output: str, limit: float, *, at: Mapping[str, float] | None = None,
-         reference: Solution | None = None) -> MostProbablePoint:
-    """The most probable point of output = limit, and beta, with IPOPT, at ``solution``'s inputs.
-
-    min |u|^2 / 2 subject to h(X(u), U) = 0 and y(X(u), U) = limit, started from the
-    linear (DLM) estimate. Which side fails is where the limit lies from the mean
-    design's output. IPOPT's status is checked and the point re-assembled.
-
-    Raises
-    ------
-    SolveError
-        IPOPT did not converge, or its point does not assemble.
-    """
-    ref = solution_of(solution, at, reference=reference)
-    model, c = ref.model, ref.compiled
-    k = c.index("outputs", output)
-    y0 = float(ref.y[k] / c.y_scale[k])
-    side = "upper" if limit > y0 else "lower"
-    solver, n = _form_nlp(model, output)
-    if n == 0:
-        raise MechtolError("no parameter is toleranced: no probability")
-    # the linear estimate: along the gradient of y in standard normal space
-    sens = sensitivity(ref)
-    grad = (sens.S[k, c.varied] * sens.sigma[c.varied]) @ c.correlation_factor
-    if not np.linalg.norm(grad) > 0:
-        raise MechtolError(f"'{output}' does not depend on any toleranced parameter")
-    u0 = (limit - y0) / float(grad @ grad) * grad
-    assembled = solve_many(ref, to_parameters(model, u0[:, None]))
-    U0 = assembled.U[:, 0] if assembled.ok[0] else ref.U
-    sol, status = solver_options.ipopt(solver, x0=np.concatenate([u0, U0]),
-                                       p=np.concatenate([ref.q, [limit * c.y_scale[k]]]), lbg=0, ubg=0)
-    z = np.array(sol["x"], dtype=float).ravel()
-    if status != "Solve_Succeeded":
-        raise SolveError(f"FORM for {output} = {limit:g} did not converge: IPOPT returned {status}")
-    u = z[:n]
-    X = to_parameters(model, u[:, None])[:, 0]
-    try:
-        newton(c, z[n:], X, ref.q)
-    except SolveError as err:
-        raise SolveError(f"FORM for {output} = {limit:g}: the most probable point does not assemble ({err})")
-    beta = float(np.linalg.norm(u))
-    names = [c.parameter_names[j] for j in c.varied]
-    return MostProbablePoint(output, float(limit), side, beta, float(special.ndtr(-beta)), u,
-                             dict(zip(names, (X[c.varied] / c.x_scale[c.varied]).tolist())), status)
+# -- importance sampling around a design point -----------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -265,10 +172,13 @@ def importance_sampling(solution: Solution | Model, event: Callable[[np.ndarray]
 
 @dataclass(frozen=True)
 class Rejects:
-    """Predicted rejects of one output against its lsl/usl, in ppm, by four methods and a fitted tail.
+    """Predicted rejects of one output against its lsl/usl, in ppm, by five methods and a fitted tail.
 
-    ``mc`` is (ppm, low, high) with the 95 % Wilson interval, or None; ``form`` the sum
-    over both limits of Phi(-beta); ``second_order`` None where it does not apply.
+    ``mc`` is (ppm, low, high) with the 95 % Wilson interval, or None; ``form`` the union over both
+    limits of every design point's half-space (:mod:`mechtol.analysis.form`), ``sorm`` the same
+    union with Tvedt's equivalent betas, ``form_points`` every design point found; None where a
+    method could not run (``notes`` says why). ``disagreements``: each approximation that Monte
+    Carlo's interval excludes by more than a factor of two (:data:`DISAGREEMENT`), with the rule.
     """
 
     output: str
@@ -283,6 +193,25 @@ class Rejects:
     #: the reject rate of a Johnson curve fitted to the Monte Carlo's four moments (ppm), and its family
     fitted: float | None = None
     fitted_family: str | None = None
+    sorm: float | None = None
+    disagreements: list = field(default_factory=list)
+    #: the stationary points of the design-point searches that are saddles, not design points:
+    #: {"limit", "side", "beta"} each
+    saddles: list = field(default_factory=list)
+
+
+#: an approximation is flagged when Monte Carlo's 95 % interval excludes it and the two differ by more
+#: than this factor; an approximation that is right to its own accuracy stays inside the interval or
+#: within the factor, and is not flagged
+DISAGREEMENT = 2.0
+#: what each approximation assumes, for the note that flags it
+ASSUMES = {"first_order": "a normal output with the DLM's linear sigma",
+           "second_order": "a normal output with the second-order mean and sigma",
+           "form": "a flat limit surface at each design point",
+           "sorm": "a quadratic limit surface at each design point",
+           "fitted": "a Johnson curve with the samples' four moments"}
+LABELS = {"first_order": "the first-order model", "second_order": "the second-order model", "form": "FORM",
+          "sorm": "SORM", "fitted": "the fitted tail"}
 
 
 def _normal_rejects(mean, sd, lsl, usl) -> float:
@@ -294,16 +223,43 @@ def _normal_rejects(mean, sd, lsl, usl) -> float:
     return p
 
 
+def disagreements(values: Mapping[str, float | None], mc: tuple | None) -> list[dict]:
+    """The approximations (ppm) that Monte Carlo's (ppm, low, high) excludes by more than a factor two.
+
+    The rule: Monte Carlo solves the nonlinear equations for every sample, so where its 95 % interval
+    excludes an approximation by more than :data:`DISAGREEMENT` times, the approximation's assumption
+    does not hold here and Monte Carlo is to be trusted. An interval without a reject (low 0) decides
+    only against an approximation above DISAGREEMENT times its upper end.
+    """
+    if mc is None:
+        return []
+    p, lo, hi = mc
+    out = []
+    for method, v in values.items():
+        if v is None or not math.isfinite(v) or lo <= v <= hi:
+            continue
+        ratio = (v / p if v > p else p / v) if v > 0 and p > 0 else math.inf
+        if (p > 0 and ratio > DISAGREEMENT) or (p == 0 and v > DISAGREEMENT * hi):
+            out.append({"method": method, "ppm": v, "mc": list(mc), "ratio": ratio, "trust": "monte_carlo",
+                        "note": (f"{LABELS[method]} gives {v:.4g} ppm, outside Monte Carlo's 95 % interval "
+                                 f"{lo:.4g}-{hi:.4g} ppm ({p:.4g}) by "
+                                 + (f"a factor {ratio:.3g}" if math.isfinite(ratio) else "more than a factor two")
+                                 + f": trust Monte Carlo, which solves the nonlinear equations for every "
+                                 f"sample; {LABELS[method]} assumes {ASSUMES[method]}")})
+    return out
+
+
 def rejects(solution: Solution | Model, at: Mapping[str, float] | None = None, *, samples: int = 100_000,
             seed: int | tuple[int, ...] = 0, mc_values: np.ndarray | None = None,
-            reference: Solution | None = None) -> dict[str, Rejects]:
-    """Predicted rejects (ppm) about ``solution`` of every output that has spec limits, by four
-    methods side by side.
+            mc_normals: np.ndarray | None = None, reference: Solution | None = None) -> dict[str, Rejects]:
+    """Predicted rejects (ppm) about ``solution`` of every output that has spec limits, side by side.
 
     first order: normal with the DLM's mean and sigma; second order: normal with
     :func:`mechtol.analysis.moments.second_order`'s mean and sigma; Monte Carlo: the fraction of
     nonlinear solutions outside the limits (``samples``, or the solved outputs given as
-    ``mc_values``, solved x n_outputs); FORM: Phi(-beta) of each limit's most probable point.
+    ``mc_values``, solved x n_outputs, with their standard normals ``mc_normals``); FORM and SORM:
+    every design point of each limit (:func:`mechtol.analysis.form.design_points`, started also from
+    the failed samples nearest the origin), their union. Each limit is tried whatever another's fate.
     """
     model = model_of(solution)
     limited = [o for o in model.outputs.values() if o.lsl is not None or o.usl is not None]
@@ -318,7 +274,8 @@ def rejects(solution: Solution | Model, at: Mapping[str, float] | None = None, *
     except MechtolError as err:
         second, notes = None, [f"second order: {err}"]
     if mc_values is None and samples:
-        mc_values = monte_carlo(ref, samples=samples, seed=seed, keep_samples=True).values
+        run = monte_carlo(ref, samples=samples, seed=seed, keep_samples=True)
+        mc_values, mc_normals = run.values, run.normals
     out = {}
     for o in limited:
         k = c.index("outputs", o.name)
@@ -333,20 +290,54 @@ def rejects(solution: Solution | Model, at: Mapping[str, float] | None = None, *
             f, lo, hi = wilson(int(bad), len(v))
             mc = (1e6 * f, 1e6 * lo, 1e6 * hi)
             fitted, family = _fitted_rejects(v, o.lsl, o.usl)
-        points, form_ppm, these = [], 0.0, list(notes)
-        for limit in (o.lsl, o.usl):
+        points, searches, saddles, these = [], [], [], list(notes)
+        for limit, side in ((o.lsl, "lower"), (o.usl, "upper")):
             if limit is None:
                 continue
+            failures = None
+            if mc_values is not None and mc_normals is not None:
+                beyond = mc_values[:, k] < limit if side == "lower" else mc_values[:, k] > limit
+                failures = mc_normals[beyond, :c.varied.size]
             try:
-                mpp = form(ref, o.name, limit)
-            except (SolveError, MechtolError) as err:
+                found = design_points(ref, o.name, limit, side=side, failures=failures)
+            except MechtolError as err:
                 these.append(f"FORM at {limit:g}: {err}")
-                form_ppm = None
-                break
-            points.append(mpp)
-            form_ppm += 1e6 * mpp.probability
-        out[o.name] = Rejects(o.name, o.lsl, o.usl, first, so, mc, form_ppm, points, these, fitted, family)
+                searches.append(None)
+                continue
+            searches.append(found)
+            points += found.points
+            saddles += [{"limit": float(limit), "side": side, "beta": b} for b in found.saddles]
+            these += _search_notes(found)
+        form_ppm = sorm_ppm = None
+        if points and None not in searches:
+            form_ppm = 1e6 * series_probability(points)
+            sorm = series_probability(points, "sorm")
+            sorm_ppm = None if sorm is None else 1e6 * sorm
+            if sorm is None:
+                these.append("SORM: Tvedt's formula does not apply at every design point ("
+                             + "; ".join(p.sorm_note for p in points if p.sorm_note) + ")")
+        flagged = disagreements({"first_order": first, "second_order": so, "form": form_ppm, "sorm": sorm_ppm,
+                                 "fitted": fitted}, mc)
+        these += [d["note"] for d in flagged]
+        out[o.name] = Rejects(o.name, o.lsl, o.usl, first, so, mc, form_ppm, points, these, fitted, family,
+                              sorm_ppm, flagged, saddles)
     return out
+
+
+def _search_notes(found) -> list[str]:
+    """What a design-point search met that a reader of the rejects should know."""
+    notes = []
+    if found.saddles:
+        notes.append(f"FORM at {found.limit:g}: {len(found.saddles)} stationary point"
+                     f"{'s' * (len(found.saddles) > 1)} of the search (beta "
+                     + ", ".join(f"{b:.3g}" for b in found.saddles) + ") "
+                     + ("are saddles" if len(found.saddles) > 1 else "is a saddle")
+                     + " of the distance to the limit, not a design point: the search went on from "
+                     + ("them" if len(found.saddles) > 1 else "it") + " along the directions that lower it")
+    if len(found.points) > 1:
+        notes.append(f"FORM at {found.limit:g}: {len(found.points)} design points (beta "
+                     + ", ".join(f"{p.beta:.4g}" for p in found.points) + "), combined as a series system")
+    return notes
 
 
 def _fitted_rejects(v: np.ndarray, lsl, usl) -> tuple[float | None, str | None]:

@@ -187,10 +187,19 @@ def _monte_carlo(result, record) -> str:
 def _limits(result) -> str:
     if not result.rejects:
         return ""
-    rows = [[n, r.lsl, r.usl, r.first_order, r.second_order, None if r.mc is None else r.mc[0], r.form, r.fitted]
-            for n, r in result.rejects.items()]
-    parts = [html_table(["output", "LSL", "USL", "first order", "second order", "Monte Carlo", "FORM", "fitted tail"],
-                        rows, caption="Predicted rejects (ppm)", digits=4)]
+    rows = [[n, r.lsl, r.usl, r.first_order, r.second_order, None if r.mc is None else r.mc[0], r.form, r.sorm,
+             r.fitted] for n, r in result.rejects.items()]
+    parts = [html_table(["output", "LSL", "USL", "first order", "second order", "Monte Carlo", "FORM", "SORM",
+                         "fitted tail"], rows, caption="Predicted rejects (ppm)", digits=4)]
+    points = [[n, p.side, p.limit, p.beta, 1e6 * p.probability, *(None if v is None else 1e6 * v
+                                                                  for v in (p.breitung, p.hohenbichler, p.tvedt))]
+              for n, r in result.rejects.items() for p in r.form_points]
+    if points:
+        parts.append(html_table(["output", "side", "limit", "beta", "FORM", "Breitung", "Hohenbichler", "Tvedt"],
+                                points, caption="Design points: FORM and SORM at each (ppm)", digits=4))
+    notes = [note for r in result.rejects.values() for note in r.notes]
+    if notes:
+        parts.append("<ul>" + "".join(f"<li>{html.escape(note)}</li>" for note in notes) + "</ul>")
     for name, cap in (result.capability or {}).items():
         rows = [[m.replace("_", " "), v["cp"], v["cpk"], v["pp"], v["ppk"]] for m, v in cap.methods.items()]
         parts.append(html_table(["method", "Cp", "Cpk", "Pp", "Ppk"], rows, caption=f"Capability of {name}", digits=4))

@@ -220,17 +220,29 @@ def check_record(v) -> dict:
                           for r in v.positions]}
 
 
+def _ppm(p):
+    return None if p is None else number(1e6 * p)
+
+
 def rejects_record(r) -> dict:
-    """``{"first_order": ppm, "second_order": ppm, "mc": [ppm, lo, hi], "form": ppm, ...}``."""
+    """``{"first_order": ppm, "second_order": ppm, "mc": [ppm, lo, hi], "form": ppm, "sorm": ppm, ...}``:
+    every design point in ``form_points`` (FORM's and SORM's probabilities in ppm), and each method
+    Monte Carlo contradicts in ``disagreements``."""
     return {
         "lsl": r.lsl, "usl": r.usl,
         "first_order": number(r.first_order),
         "second_order": None if r.second_order is None else number(r.second_order),
         "mc": None if r.mc is None else [number(v) for v in r.mc],
         "form": None if r.form is None else number(r.form),
+        "sorm": None if r.sorm is None else number(r.sorm),
         "form_points": [{"limit": p.limit, "side": p.side, "beta": number(p.beta),
-                         "probability": number(p.probability), "parameters": p.parameters}
+                         "probability": number(p.probability), "parameters": p.parameters,
+                         "breitung": _ppm(p.breitung), "hohenbichler": _ppm(p.hohenbichler), "tvedt": _ppm(p.tvedt),
+                         "curvatures": None if p.curvatures is None else [number(k) for k in p.curvatures]}
                         for p in r.form_points],
+        "disagreements": [{k: (number(v) if isinstance(v, float) else v) for k, v in d.items()}
+                          for d in r.disagreements],
+        "saddles": [{**s, "beta": number(s["beta"])} for s in r.saddles],
         "notes": list(r.notes),
         "fitted": None if r.fitted is None else number(r.fitted),
         "fitted_family": r.fitted_family,

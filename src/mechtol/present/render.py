@@ -172,11 +172,18 @@ def comparison_text(model, record) -> str:
         for o, r in rejects.items():
             mc = "-" if r["mc"] is None else f"{fmt(r['mc'][0], 4)} ({fmt(r['mc'][1], 4)} - {fmt(r['mc'][2], 4)})"
             rows.append([o, fmt(r["lsl"]), fmt(r["usl"]), fmt(r["first_order"], 4), fmt(r["second_order"], 4), mc,
-                         fmt(r["form"], 4), fmt(r["fitted"], 4) + (f" ({r['fitted_family']})" if r["fitted_family"]
-                                                                   else "")])
+                         fmt(r["form"], 4), fmt(r["sorm"], 4),
+                         fmt(r["fitted"], 4) + (f" ({r['fitted_family']})" if r["fitted_family"] else "")])
         lines += ["predicted rejects against the specification limits (ppm)",
-                  table(["output", "lsl", "usl", "first order", "second order", "Monte Carlo (95 % CI)", "FORM",
+                  table(["output", "lsl", "usl", "first order", "second order", "Monte Carlo (95 % CI)", "FORM", "SORM",
                          "fitted tail"], rows), ""]
+        points = [[o, p["side"], fmt(p["limit"]), fmt(p["beta"], 4), fmt(1e6 * p["probability"], 4),
+                   fmt(p["breitung"], 4), fmt(p["hohenbichler"], 4), fmt(p["tvedt"], 4)]
+                  for o, r in rejects.items() for p in r["form_points"]]
+        if points:
+            lines += ["design points (FORM and SORM at each, ppm)",
+                      table(["output", "side", "limit", "beta", "FORM", "Breitung", "Hohenbichler", "Tvedt"], points),
+                      ""]
         lines += [f"note: {n}" for r in rejects.values() for n in r["notes"]]
     mf = record.get("model_form")
     if mf:
@@ -370,12 +377,12 @@ def comparison_markdown(result: Comparison, *, figure: str | None = None, source
     if result.rejects:
         lines += ["## Predicted rejects against the specification limits", "",
                   "| output | LSL | USL | first order (ppm) | second order (ppm) | Monte Carlo (ppm, 95 % CI) | "
-                  "FORM (ppm) | fitted tail (ppm) |", "|---|---|---|---|---|---|---|---|"]
+                  "FORM (ppm) | SORM (ppm) | fitted tail (ppm) |", "|---|---|---|---|---|---|---|---|---|"]
         for name, r in result.rejects.items():
             mcs = "-" if r.mc is None else f"{r.mc[0]:.4g} ({r.mc[1]:.4g} – {r.mc[2]:.4g})"
             fit = "-" if r.fitted is None else f"{r.fitted:.4g} ({r.fitted_family.replace('_', ' ')})"
             lines.append(f"| {name} | {fmt(r.lsl, 5)} | {fmt(r.usl, 5)} | {fmt(r.first_order, 4)} | "
-                         f"{fmt(r.second_order, 4)} | {mcs} | {fmt(r.form, 4)} | {fit} |")
+                         f"{fmt(r.second_order, 4)} | {mcs} | {fmt(r.form, 4)} | {fmt(r.sorm, 4)} | {fit} |")
         notes = [n for r in result.rejects.values() for n in r.notes]
         lines += [""] + [f"- {n}" for n in notes] + ([""] if notes else [])
     if result.capability:

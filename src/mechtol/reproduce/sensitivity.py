@@ -96,6 +96,13 @@ def _readme(r, pngs) -> str:
     tg_rows = "\n".join(f"| {src} | {_pct(v['dlm'])} | {_pct(v['first'])} ({_pct(v['first_ci'][0])} – "
                         f"{_pct(v['first_ci'][1])}) | {_pct(v['total'])} |" for src, v in tg["indices"].items())
     rej, cap = tg["rejects"], tg["capability"]
+    lows = [p for p in rej["form_points"] if p["side"] == "lower"]
+    points = "\n".join(f"| {k + 1} | {p['side']} | {p['beta']:.4f} | {round(p['parameters']['dtheta'], 4) + 0.0:+.4f} | "
+                       f"{p['parameters']['r2']:.5f}, {p['parameters']['r3']:.5f} | {1e6 * p['probability']:,.0f} | "
+                       f"{p['tvedt']:,.0f} |" for k, p in enumerate(rej["form_points"]))
+    lower, betas = len(lows), ", ".join(f"{p['beta']:.4f}" for p in lows)
+    saddles = ", ".join(f"{s['beta']:.3f}" for s in rej["saddles"] if s["side"] == "lower")
+    flagged = ", ".join(f"{d['method'].replace('_', ' ')} ({d['ppm']:,.4g} ppm)" for d in rej["disagreements"]) or "none"
     caps = "\n".join(f"| {name.replace('_', ' ')} | {m['cp']:.3f} | {m['cpk']:.3f} | {m['pp']:.3f} | {m['ppk']:.3f} |"
                      for name, m in cap["method"].items())
     return f"""# What drives the variation when the model is not linear
@@ -147,9 +154,13 @@ indices give it {_pct(tg['indices']['dtheta']['first'])}:
 share). Monte Carlo σ = {tg['std']:.5f} mm against the DLM's {tg['rss']:.5f}; the output is skewed
 ({tg['skewness']:.2f}) and heavy-tailed (kurtosis {tg['kurtosis']:.2f}). Against its ±0.01 mm limits:
 
-| rejects (ppm) | first order | second order | Monte Carlo (95 % CI) | FORM | fitted tail ({rej['fitted_family'].replace('_', ' ')}) |
-|---|---|---|---|---|---|
-| x | {rej['first_order']:.4g} | {rej['second_order']:.4g} | {rej['mc'][0]:.4g} ({rej['mc'][1]:.4g} – {rej['mc'][2]:.4g}) | {rej['form']:.4g} | {rej['fitted']:.4g} |
+| rejects (ppm) | first order | second order | Monte Carlo (95 % CI) | FORM | SORM | fitted tail ({rej['fitted_family'].replace('_', ' ')}) |
+|---|---|---|---|---|---|---|
+| x | {rej['first_order']:.4g} | {rej['second_order']:.4g} | {rej['mc'][0]:.4g} ({rej['mc'][1]:.4g} – {rej['mc'][2]:.4g}) | {rej['form']:.4g} | {rej['sorm']:.4g} | {rej['fitted']:.4g} |
+
+| design point | side | β | dθ (deg) | r2, r3 (mm) | FORM (ppm) | SORM, Tvedt (ppm) |
+|---|---|---|---|---|---|---|
+{points}
 
 | capability | Cp | Cpk | Pp | Ppk |
 |---|---|---|---|---|
@@ -158,10 +169,12 @@ share). Monte Carlo σ = {tg['std']:.5f} mm against the DLM's {tg['rss']:.5f}; t
 The first-order model would pass this press at Cpk {cap['cpk']:.2f}; the second-order moments and Monte
 Carlo put it at {cap['method']['monte_carlo']['cpk']:.2f}, and the percentile Ppk, which sees the long lower tail, at
 {cap['method']['monte_carlo']['ppk']:.2f}. The four-moment fit's tail gives {rej['fitted']:,.0f} ppm against Monte Carlo's {rej['mc'][0]:,.0f}
-({'inside' if rej['mc'][1] <= rej['fitted'] <= rej['mc'][2] else 'outside'} its interval). FORM's search for the most probable failure point starts along the
-DLM's gradient, where the crank error has none, and stops at the linear design point (dθ = 0, a
-stationary point of its search) that misses the quadratic tail ({rej['form']:.4g} ppm, the first-order number). Where an
-output curves like this, only the sampling methods and the fitted tail are to be trusted.
+({'inside' if rej['mc'][1] <= rej['fitted'] <= rej['mc'][2] else 'outside'} its interval). FORM finds
+{lower} design points of the lower limit, one on each side of the crank's error (β {betas}), and refuses
+the first-order design point (dθ = 0, β {saddles}), a saddle of the distance to the limit: its
+union is {rej['form']:,.0f} ppm, {100 * (rej['form'] / rej['mc'][0] - 1):+.1f} % from Monte Carlo, and SORM, from the
+exact curvatures there, {rej['sorm']:,.0f} ppm ({100 * (rej['sorm'] / rej['mc'][0] - 1):+.1f} %). Flagged, because Monte
+Carlo's interval excludes them by more than a factor two: {flagged}.
 
 ![toggle press]({pngs[2]})
 
