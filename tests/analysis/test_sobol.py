@@ -147,3 +147,22 @@ def test_reproduction_sensitivity():
     rej = r["toggle"]["rejects"]
     assert rej["mc"][1] <= rej["fitted"] <= rej["mc"][2]
     assert rej["first_order"] < 0.01 * rej["mc"][0]          # the linear model misses it by 1000x
+
+
+def test_a_share_the_dlm_cannot_give_is_missing_not_zero():
+    # issue 25: x^2 about x = 0 has no first-order slope: the DLM gives y no variance, so its shares
+    # are not defined; they used to show as 0 % beside Sobol's 100 %
+    from mechtol.present.page import report_html
+    from mechtol.present.records import comparison_record
+
+    m = mechtol.Model("square")
+    m.parameter("x", 0.0, sigma=0.1)
+    m.parameter("z", 1.0, sigma=0.1)
+    m.output("y", "x^2")
+    result = mechtol.compare(mechtol.solve(m), methods=("dlm", "sobol"), sobol_options={"samples": 256, "seed": 1})
+    si = result.sobol
+    assert si.dlm_missing == ("y",) and np.all(np.isnan(si.dlm))
+    assert si.flagged == ("y",)                            # the DLM's nothing against Sobol's x: flagged
+    record = comparison_record(result)
+    assert record["sobol"]["y"]["x"]["dlm"] is None and record["sobol_run"]["dlm_missing"] == ["y"]
+    assert "No DLM share for y" in report_html(result)

@@ -149,3 +149,15 @@ def test_capability_and_fitted_tail_of_the_stack(problems):
     # the fitted tail against the samples' own reject count: within its Wilson interval
     r = result.rejects["gap"]
     assert r.fitted_family is not None and r.mc[1] <= r.fitted <= r.mc[2]
+
+
+def test_intervals_say_what_they_assume():
+    # an output that does not vary has no skewness or kurtosis: the intervals take a normal
+    # output's (0, 3) and say so; one that varies assumes nothing
+    m = mechtol.Model("constant")
+    m.parameter("a", 1.0, sigma=0.1)
+    m.output("y", "2*a")
+    m.output("k", "3 + 0*a")
+    ci = intervals(mechtol.monte_carlo(mechtol.solve(m), samples=2000, seed=1))
+    assert ci["y"]["assumed"] == []
+    assert len(ci["k"]["assumed"]) == 2 and "kurtosis 3" in ci["k"]["assumed"][0]

@@ -131,3 +131,34 @@ def test_advice_is_computed(problems):
     lines = advice(result)
     # r4 takes the largest share of P.y's variance (thesis Appendix A's matrix): it is named first
     assert lines[1].startswith("P.y: tighten first r4")
+
+
+def test_a_sweep_that_fails_is_said_on_the_page(tmp_path, problems):
+    # issue 25: the section "Over the cycle" used to vanish when the sweep failed; it says where and why
+    text = (problems / "fourbar_fig41.toml").read_text().replace("r6 = 0.5", "r6 = 1.5")   # a crank too long
+    path = tmp_path / "long_crank.toml"
+    path.write_text(text)
+    assert main(["report", str(path), "--format", "html", "--out", str(tmp_path / "out"), "--samples", "1000",
+                 "--quiet"]) == 0
+    page = (tmp_path / "out" / "report.html").read_text()
+    r = _Reader()
+    r.feed(page)
+    assert "Over the cycle" in r.h2
+    assert "The sweep over the cycle failed: theta6: the mechanism cannot be assembled beyond theta6 = 326.176" in page
+    assert main(["report", str(path), "--format", "csv", "--out", str(tmp_path / "csv"), "--samples", "1000",
+                 "--quiet"]) == 0
+    assert "cannot be assembled beyond" in (tmp_path / "csv" / "failed.csv").read_text()
+
+
+def test_a_second_order_that_cannot_run_says_why(problems):
+    # compare used to drop the second-order result on any error; its reason is in the record and page
+    from mechtol.present.page import report_html
+    from mechtol.present.records import comparison_record
+
+    text = (problems / "slider_crank_clearance.toml").read_text().replace(
+        'x      = { expr = "x", unit = "mm" }', 'x      = { expr = "x", unit = "mm", lsl = 85, usl = 87 }')
+    model = mechtol.loads(text)                 # a spec limit: the comparison tries the second order
+    result = mechtol.compare(mechtol.solve(model), methods=("dlm",))
+    assert "clearance" in result.skipped["second_order"]
+    assert comparison_record(result)["skipped"]["second_order"] == result.skipped["second_order"]
+    assert "second_order skipped:" in report_html(result)

@@ -54,19 +54,31 @@ def kurtosis_se(n: int) -> float:
 
 
 def intervals(mc, confidence: float = 0.95) -> dict:
-    """{output: {"mean": [lo, hi], "std": [..], "skewness": [..], "kurtosis": [..]}} of a
-    :class:`~mechtol.analysis.montecarlo.MonteCarlo` (declared units)."""
+    """{output: {"mean": [lo, hi], "std": [..], "skewness": [..], "kurtosis": [..], "assumed": [...]}}
+    of a :class:`~mechtol.analysis.montecarlo.MonteCarlo` (declared units).
+
+    The std's interval needs the kurtosis, and the skewness is the centre of its own: where the
+    run has none (or it is not finite: an output that does not vary), a normal output's (3, 0) is
+    taken and ``assumed`` says so.
+    """
     n, z = mc.solved, _z(confidence)
     out = {}
     for k, o in enumerate(mc.output_names):
         m, s = float(mc.mean[k]), float(mc.std[k])
-        b2 = float(mc.kurtosis[k]) if mc.kurtosis is not None else 3.0
-        g1 = float(mc.skewness[k]) if mc.skewness is not None else 0.0
+        b2 = float(mc.kurtosis[k]) if mc.kurtosis is not None else math.nan
+        g1 = float(mc.skewness[k]) if mc.skewness is not None else math.nan
+        assumed = []
+        if not math.isfinite(b2):
+            b2 = 3.0
+            assumed.append("kurtosis 3 (a normal output's): the samples give none")
+        if not math.isfinite(g1):
+            g1 = 0.0
+            assumed.append("skewness 0 (a normal output's): the samples give none")
         hm = z * s / math.sqrt(n) if n else math.inf
         hs = z * s * math.sqrt(max(b2 - 1.0, 0.0) / (4.0 * n)) if n else math.inf
         out[o] = {"mean": [m - hm, m + hm], "std": [s - hs, s + hs],
                   "skewness": [g1 - z * skewness_se(n), g1 + z * skewness_se(n)],
-                  "kurtosis": [b2 - z * kurtosis_se(n), b2 + z * kurtosis_se(n)]}
+                  "kurtosis": [b2 - z * kurtosis_se(n), b2 + z * kurtosis_se(n)], "assumed": assumed}
     return out
 
 

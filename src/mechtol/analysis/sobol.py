@@ -60,7 +60,8 @@ class SobolIndices:
     first_ci, total_ci : ndarray, shape (n_outputs, n_sources, 2)
         The bootstrap intervals at ``confidence``.
     dlm : ndarray, shape (n_outputs, n_sources)
-        The first-order DLM contribution of each source (a joint's: its block's).
+        The first-order DLM contribution of each source (a joint's: its block's); NaN for an output
+        the first-order model gives no variance (``dlm_missing``), where a share is not defined.
     samples : int
         N, the rows the indices were estimated from (a power of two).
     evaluations : int
@@ -88,8 +89,15 @@ class SobolIndices:
 
     @property
     def disagreement(self) -> np.ndarray:
-        """Per output, the largest distance of a source's first-order or total index from its DLM share."""
-        return np.maximum(np.abs(self.first - self.dlm), np.abs(self.total - self.dlm)).max(axis=1)
+        """Per output, the largest distance of a source's first-order or total index from its DLM share
+        (a missing share counts as none: the first-order model gives the output no variance at all)."""
+        dlm = np.nan_to_num(self.dlm)
+        return np.maximum(np.abs(self.first - dlm), np.abs(self.total - dlm)).max(axis=1)
+
+    @property
+    def dlm_missing(self) -> tuple[str, ...]:
+        """The outputs without DLM shares: the first-order model gives them no variance."""
+        return tuple(o for o, row in zip(self.output_names, self.dlm) if np.all(np.isnan(row)))
 
     @property
     def flagged(self) -> tuple[str, ...]:
@@ -109,7 +117,7 @@ def _groups(c) -> list[tuple[str, list[int]]]:
 def _dlm_shares(sens, c, groups, idx) -> np.ndarray:
     share = sens.contribution[idx]
     cols = {c.parameter_names[k]: [k] for k in c.varied} | {b.name: list(b.columns) for b in c.blocks}
-    return np.nan_to_num(np.stack([share[:, cols[name]].sum(axis=1) for name, _ in groups], axis=1))
+    return np.stack([share[:, cols[name]].sum(axis=1) for name, _ in groups], axis=1)
 
 
 def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, outputs: Sequence[str] | None = None,

@@ -82,21 +82,26 @@ def _page(args, model, result, out: Path) -> list[Path]:
     """report.html, or the tables as CSV files: with the band over the sweep and the allocation
     where the problem has them."""
     band = allocation = None
-    try:
-        if model.point is not None and len(model.point) in (2, 3):
-            band = error_band(sweep(model, model.driving_input(swept=True)))
-    except MechtolError:              # no single swept input, or a path that does not move
-        band = None
+    failed = {}
+    swept = [i.name for i in model.inputs.values() if i.sweep is not None]
+    if model.point is not None and len(model.point) in (2, 3) and len(swept) == 1:
+        try:
+            band = error_band(sweep(model, swept[0]))
+        except MechtolError as err:   # a sweep that does not assemble, a path that does not move: say so
+            failed["band"] = f"{swept[0]}: {err}"
     if model.costs and model.specs:
-        allocation = allocate(model)
+        try:
+            allocation = allocate(model)
+        except MechtolError as err:
+            failed["allocation"] = str(err)
     if args.format == "csv":
         files = []
-        for name, rows in csv_tables(result, band, allocation).items():
+        for name, rows in csv_tables(result, band, allocation, failed).items():
             buf = io.StringIO()
             csv.writer(buf, lineterminator="\n").writerows(rows)
             files.append(write_text(out / f"{name}.csv", buf.getvalue()))
         return files
     text = Path(args.problem).read_text(encoding="utf-8")
     page = report_html(result, source=args.problem, source_text=text, band=band, allocation=allocation,
-                       date=datetime.date.today().isoformat())
+                       date=datetime.date.today().isoformat(), failed=failed)
     return [write_text(out / "report.html", page)]

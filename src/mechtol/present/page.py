@@ -19,6 +19,7 @@ import base64
 import hashlib
 import html
 import io
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -175,6 +176,7 @@ def _monte_carlo(result, record) -> str:
     parts = [html_table(["output", "mean", "std", "std 95 % interval", "skewness", "kurtosis", "samples for std to 1 %"],
                         rows, caption=f"Monte Carlo: {mc.samples:,} samples, seed {mc.seed}, {mc.sampling} design",
                         digits=6)]
+    parts += [_p(f"{o}'s intervals assume {a}.", "note") for o in mc.output_names for a in r["intervals"][o]["assumed"]]
     rows = [[kind, n] for kind, n in mc.failed.items()] + [[f"recovered from {k}", n] for k, n in mc.recovered.items()]
     parts.append(html_table(["failed", "samples"], rows, caption=f"Failure accounting: {mc.solved:,} assembled"))
     rows = [[f"{n:g} sigma", 100 * mc.expected[n], 100 * f, f"{100 * lo:.4g} – {100 * hi:.4g}"]
@@ -212,17 +214,22 @@ def _sobol(result) -> str:
     si = result.sobol
     if si is None:
         return ""
-    rows = [[o, src, 100 * si.dlm[i, j], 100 * si.first[i, j], 100 * si.total[i, j]]
-            for i, o in enumerate(si.output_names) for j, src in enumerate(si.sources)]
+    rows = [[o, src, None if np.isnan(si.dlm[i, j]) else 100 * si.dlm[i, j], 100 * si.first[i, j],
+             100 * si.total[i, j]] for i, o in enumerate(si.output_names) for j, src in enumerate(si.sources)]
     parts = [html_table(["output", "source", "DLM (%)", "Sobol first (%)", "Sobol total (%)"], rows,
                         caption=f"Sobol indices, {si.samples:,} rows", digits=4)]
+    if si.dlm_missing:
+        parts.append(_p(f"No DLM share for {', '.join(si.dlm_missing)}: the first-order model gives "
+                        f"{'it' if len(si.dlm_missing) == 1 else 'them'} no variance at all.", "note"))
     if si.flagged:
         parts.append(_p(f"The DLM contributions of {', '.join(si.flagged)} disagree with the Sobol indices by more "
                         "than 10 points: the linear model is not to be trusted there."))
     return _section("Global sensitivity", *parts)
 
 
-def _band(model, band, check) -> str:
+def _band(model, band, check, failed: str | None = None) -> str:
+    if failed is not None:
+        return _section("Over the cycle", _p(f"The sweep over the cycle failed: {failed}", "note"))
     if band is None:
         return ""
     k = int(np.argmax(band.normal_error))
@@ -233,7 +240,9 @@ def _band(model, band, check) -> str:
     return _section("Over the cycle", _p(text), _img(band_figure(model, band, check), "the band"))
 
 
-def _allocation(allocation) -> str:
+def _allocation(allocation, failed: str | None = None) -> str:
+    if failed is not None:
+        return _section("Tolerance allocation", _p(f"The allocation failed: {failed}", "note"))
     if allocation is None:
         return ""
     rows = [[n, allocation.declared.tolerances[n], t, allocation.costs[n]] for n, t in allocation.tolerances.items()]
@@ -245,10 +254,13 @@ def _allocation(allocation) -> str:
 
 
 def report_html(result, *, source: str | None = None, source_text: str | None = None, band=None, check=None,
-                allocation=None, date: str | None = None) -> str:
+                allocation=None, date: str | None = None, failed: Mapping[str, str] | None = None) -> str:
     """The page (a str of HTML) for a :class:`~mechtol.analysis.comparison.Comparison` and, optionally, the
     band over the sweep with its check and an allocation; ``date`` (none in a reproduction, which
-    must regenerate byte for byte) and the problem file's text (for its hash) for the provenance."""
+    must regenerate byte for byte) and the problem file's text (for its hash) for the provenance.
+    ``failed``: {"band" or "allocation": why} for a part that was tried and could not be had; its
+    section says so instead of vanishing."""
+    failed = dict(failed or {})
     model = result.model
     record = comparison_record(result)
     lines = advice(result, allocation)
@@ -260,7 +272,7 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             _p(model.description) if model.description else "",
             _problem(model, result), _position(model, result), _sensitivities(model, result, record),
             _worst_case(result), _monte_carlo(result, record), _limits(result), _sobol(result),
-            _band(model, band, check), _allocation(allocation),
+            _band(model, band, check, failed.get("band")), _allocation(allocation, failed.get("allocation")),
             _section("What to tighten, what to relax",
                      "<ul>" + "".join(f"<li>{html.escape(t)}</li>" for t in lines) + "</ul>" if lines else
                      _p("Nothing varies.")),
@@ -270,8 +282,9 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             + "\n".join(b for b in body if b) + "\n</body></html>\n")
 
 
-def csv_tables(result, band=None, allocation=None) -> dict[str, list[list]]:
-    """The page's tables as rows for CSV files (name -> rows, the first row the header)."""
+def csv_tables(result, band=None, allocation=None, failed: Mapping[str, str] | None = None) -> dict[str, list[list]]:
+    """The page's tables as rows for CSV files (name -> rows, the first row the header); ``failed`` as
+    for :func:`report_html`, in a table of its own."""
     sens, model = result.sensitivity, result.model
     out = {"parameters": [["parameter", "nominal", "tol", "sigma", "distribution", "unit"]]
            + [[p.name, p.nominal, p.tol, p.sigma, p.distribution if p.toleranced else "exact", p.unit or ""]
@@ -290,8 +303,9 @@ def csv_tables(result, band=None, allocation=None) -> dict[str, list[list]]:
         out["monte_carlo"] = [["output", "mean", "std", "skewness", "kurtosis"]] + [
             [o, mc.mean[k], mc.std[k], mc.skewness[k], mc.kurtosis[k]] for k, o in enumerate(mc.output_names)]
     if result.rejects:
-        out["rejects"] = [["output", "lsl", "usl", "first_order", "second_order", "monte_carlo", "form", "fitted"]] + [
-            [n, r.lsl, r.usl, r.first_order, r.second_order, None if r.mc is None else r.mc[0], r.form, r.fitted]
+        out["rejects"] = [["output", "lsl", "usl", "first_order", "second_order", "monte_carlo", "form", "sorm",
+                           "fitted"]] + [
+            [n, r.lsl, r.usl, r.first_order, r.second_order, None if r.mc is None else r.mc[0], r.form, r.sorm, r.fitted]
             for n, r in result.rejects.items()]
     if result.capability:
         out["capability"] = [["output", "method", "cp", "cpk", "pp", "ppk"]] + [
@@ -303,4 +317,6 @@ def csv_tables(result, band=None, allocation=None) -> dict[str, list[list]]:
     if allocation is not None:
         out["allocation"] = [["parameter", "declared", "allocated", "cost"]] + [
             [n, allocation.declared.tolerances[n], t, allocation.costs[n]] for n, t in allocation.tolerances.items()]
+    if failed:
+        out["failed"] = [["part", "why"]] + [[k, v] for k, v in failed.items()]
     return out

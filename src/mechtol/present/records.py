@@ -88,7 +88,7 @@ def monte_carlo_record(mc) -> dict:
         "sampling": mc.sampling,
         "skewness": _row(mc.output_names, mc.skewness),
         "kurtosis": _row(mc.output_names, mc.kurtosis),
-        "intervals": {o: {k: [number(v) for v in lohi] for k, lohi in ci.items()}
+        "intervals": {o: {k: (list(v) if k == "assumed" else [number(x) for x in v]) for k, v in ci.items()}
                       for o, ci in intervals(mc).items()},
         "samples_for": {o: {"std_1pct": needed_for_std(0.01, float(b2)) if math.isfinite(b2) else None,
                             "mean_1pct_of_std": needed_for_mean(0.01)}
@@ -261,7 +261,8 @@ def sobol_record(si) -> dict:
                       for j, src in enumerate(si.sources)} for i, o in enumerate(si.output_names)},
         "sobol_run": {"samples": si.samples, "evaluations": si.evaluations, "failed": dict(si.failed),
                       "dropped": si.dropped, "seed": si.seed, "confidence": si.confidence,
-                      "disagreement": _row(si.output_names, si.disagreement), "flagged": list(si.flagged)},
+                      "disagreement": _row(si.output_names, si.disagreement), "flagged": list(si.flagged),
+                      "dlm_missing": list(si.dlm_missing)},
     }
 
 

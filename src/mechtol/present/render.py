@@ -161,6 +161,7 @@ def comparison_text(model, record) -> str:
                  f"{fmt(ci[o]['std'][0], 4)} - {fmt(ci[o]['std'][1], 4)}", fmt(record["rss"][o], 5),
                  fmt(mc["skewness"][o], 3), fmt(mc["kurtosis"][o], 4)] for o in outputs]
         lines += [table(["output", "mean", "std", "std 95 % CI", "RSS sigma", "skewness", "kurtosis"], rows)]
+        lines += [f"note: {o}'s intervals assume {a}" for o in outputs for a in ci[o]["assumed"]]
         for n, (frac, lo, hi) in mc["inside"].items():
             lines.append(f"inside the {n}-sigma contour of {', '.join(mc['ellipse_outputs'])}: "
                          f"{pct(frac, 5)} % (95 % CI {pct(lo, 5)} - {pct(hi, 5)}), "
@@ -407,11 +408,15 @@ def comparison_markdown(result: Comparison, *, figure: str | None = None, source
                   "| output | source | DLM first order | Sobol first order | Sobol total |", "|---|---|---|---|---|"]
         for i, o in enumerate(si.output_names):
             for j, src in enumerate(si.sources):
-                lines.append(f"| {o} | {src} | {100 * si.dlm[i, j]:.3g} % | {100 * si.first[i, j]:.3g} % "
+                dlm = "-" if np.isnan(si.dlm[i, j]) else f"{100 * si.dlm[i, j]:.3g} %"
+                lines.append(f"| {o} | {src} | {dlm} | {100 * si.first[i, j]:.3g} % "
                              f"({100 * si.first_ci[i, j, 0]:.3g} – {100 * si.first_ci[i, j, 1]:.3g}) | "
                              f"{100 * si.total[i, j]:.3g} % ({100 * si.total_ci[i, j, 0]:.3g} – "
                              f"{100 * si.total_ci[i, j, 1]:.3g}) |")
         lines.append("")
+        if si.dlm_missing:
+            lines += [f"No DLM share for {', '.join(si.dlm_missing)} (-): the first-order model gives "
+                      f"{'it' if len(si.dlm_missing) == 1 else 'them'} no variance at all.", ""]
         if si.flagged:
             lines += [f"**The first-order DLM contributions of {', '.join(si.flagged)} disagree with the Sobol "
                       "indices by more than 10 points: the linear model is not to be trusted there.**", ""]
@@ -488,7 +493,8 @@ def pareto_figure(result: Comparison, outputs=None, top: int = 12):
     for o in outputs:
         if si is not None and o in si.output_names:
             i = si.output_names.index(o)
-            series = [("DLM, first order", si.dlm[i], None), ("Sobol first order", si.first[i], si.first_ci[i]),
+            series = [("DLM, first order", np.nan_to_num(si.dlm[i]), None),
+                      ("Sobol first order", si.first[i], si.first_ci[i]),
                       ("Sobol total", si.total[i], si.total_ci[i])]
             panels.append((o, si.sources, series))
         else:
