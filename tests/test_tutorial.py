@@ -45,5 +45,5 @@ def test_tutorial_runs_and_shows_what_mechtol_prints(tmp_path, monkeypatch, caps
             assert not missing, f"block {k}: not printed by the command: {missing}"
         elif lang == "python":
             exec(compile(text, "tutorial", "exec"), {})
-    assert ran == 6
+    assert ran == 7
     assert (tmp_path / "band.png").stat().st_size > 0 and (tmp_path / "report" / "report.html").exists()

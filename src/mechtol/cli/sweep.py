@@ -23,6 +23,9 @@ def add_parser(sub):
                     "--samples, check it by Monte Carlo at some positions.")
     add_problem_arguments(p)
     p.add_argument("--input", metavar="NAME", help="the input to sweep (default: the one with a sweep)")
+    p.add_argument("--point", metavar="NAME",
+                   help="the point (a vector output) to band (default: the first; a problem described by its "
+                        "joints names its point of interest first)")
     p.add_argument("--sigma", type=float, default=3.0, metavar="N", help="sigma level (default 3)")
     p.add_argument("--samples", type=positive_int, metavar="N",
                    help="Monte Carlo samples per checked position (no check without it)")
@@ -40,7 +43,15 @@ def run(args) -> int:
         connect(args)
     if not args.sigma > 0:
         raise ArgumentError("--sigma must be positive")
-    band = error_band(model, args.input, at=at, n=args.sigma)     # checks for a point before sweeping
+    outputs = None
+    if args.point is not None:
+        out = model.outputs.get(args.point)
+        if out is None or out.vector is None:
+            vectors = [n for n, o in model.outputs.items() if o.vector is not None]
+            raise ArgumentError(f"--point {args.point}: not a vector output of the problem (one of "
+                                f"{', '.join(vectors) or 'none'})")
+        outputs = out.components
+    band = error_band(model, args.input, at=at, n=args.sigma, outputs=outputs)   # checks the point before sweeping
     check = None
     if args.samples:
         picks = np.linspace(0, len(band.values) - 1, min(args.check_positions, len(band.values)))

@@ -34,10 +34,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from ..errors import ProblemError, checked_number, did_you_mean, located
+from . import joints
 from .declarations import DesignSpec
 from .model import Model
 
-__all__ = ["load", "loads", "TABLES"]
+__all__ = ["load", "loads", "problem_text", "TABLES"]
 
 #: table -> allowed keys of its entries (None: entries are free names)
 TABLES = {
@@ -57,6 +58,10 @@ TABLES = {
     "model_form": None,
     "design": ("variables", "objective", "point", "over", "sigma_level", "within", "at", "margin"),
 }
+#: the tables of a mechanism described by its joints (:mod:`mechtol.model.joints`), turned into the
+#: others before the model is built; with them [problem] also takes ``tolerance`` and ``point``, and
+#: an input ``drives``
+JOINT_TABLES = ("joints", "links")
 _ENTRY_KEYS = {
     "parameters": ("nominal", "tol", "sigma", "distribution", "unit", "shift", "tol_minus", "tol_plus",
                    "cp", "cpk"),
@@ -95,8 +100,17 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed")
     except tomllib.TOMLDecodeError as err:
         raise ProblemError(f"not valid TOML: {err}", source=source) from None
     try:
+        drawn = None
+        if "joints" in data:              # a mechanism as drawn: its vector-loop tables derived
+            _known_tables(data)
+            drawn = joints.derivation(data)
+            data = drawn.tables
         model = _build(data, source, default_name)
-        return model.check()
+        model.check()
+        if drawn is not None:
+            joints.check(model)
+            model.derivation = drawn
+        return model
     except ProblemError as err:
         raise err.locate(source=source)
 
@@ -128,11 +142,18 @@ def _check_keys(mapping, allowed, table: str, prefix: str = ""):
                                table=table, key=f"{prefix}{key}", hint=did_you_mean(key, allowed))
 
 
-def _build(data: Mapping, source: str, default_name: str) -> Model:
+def _known_tables(data: Mapping):
     for name in data:
-        if name not in TABLES:
-            raise ProblemError(f"unknown table [{name}] (known: {', '.join(TABLES)})",
-                               hint=did_you_mean(name, TABLES))
+        if name not in TABLES and name not in JOINT_TABLES:
+            raise ProblemError(f"unknown table [{name}] (known: {', '.join((*TABLES, *JOINT_TABLES))})",
+                               hint=did_you_mean(name, (*TABLES, *JOINT_TABLES)))
+
+
+def _build(data: Mapping, source: str, default_name: str) -> Model:
+    _known_tables(data)
+    for name in JOINT_TABLES:
+        if name in data:
+            raise ProblemError(f"[{name}] describes a mechanism by its joints: it needs a [joints] table", table=name)
     head = _table(data, "problem")
     _check_keys(head, TABLES["problem"], "problem")
     for key in head:
@@ -296,3 +317,41 @@ def _design(table: Mapping) -> DesignSpec:
                                f"0 <= margin < 1, got {margin:g}")
     return DesignSpec(out, str(table.get("objective", "max_normal_error")), table.get("point"), table.get("over"),
                       sigma_level, within, at, margin)
+
+
+def problem_text(tables: Mapping) -> str:
+    """Tables (a parsed problem) written back as a problem file, TOML in the order of
+    docs/problem-format.md: what ``mechtol loops --write`` and ``mechtol import`` write."""
+    order = ("problem", "joints", "links", "parameters", "correlation", "inputs", "unknowns", "derived", "loop",
+             "equations",
+             "outputs", "clearances", "features", "model_form", "allocation", "specs", "design")
+    lines = []
+    for key in order + tuple(k for k in tables if k not in order):
+        value = tables.get(key)
+        if not value:
+            continue
+        if key == "loop":
+            for lp in value:
+                lines += ["[[loop]]", *(f"{k} = {_toml(v)}" for k, v in lp.items()), ""]
+            continue
+        lines.append(f"[{key}]")
+        for k, v in value.items():
+            lines.append(f"{_key(k)} = {_toml(v)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _key(k: str) -> str:
+    return k if k.replace("_", "").replace("-", "").isalnum() else _toml(k)
+
+
+def _toml(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, Mapping):
+        return "{ " + ", ".join(f"{_key(k)} = {_toml(x)}" for k, x in v.items()) + " }"
+    return "[" + ", ".join(_toml(x) for x in v) + "]"

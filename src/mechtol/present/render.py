@@ -554,3 +554,43 @@ def design_text(model, record) -> str:
                  f"{fmt(v['mean_normal_error'], 5)}; Monte Carlo at {len(mc['values'])} positions "
                  f"({mc['samples']} samples): largest disagreement {worst:.1f} standard errors")
     return "\n".join(lines)
+
+
+# -- a mechanism's joints, what mechtol derives from them (mechtol loops) ---------------------
+
+
+def loops_text(model, drawn) -> str:
+    """The mobility, links, loops, unknowns and dimensions derived from a problem's [joints]."""
+    t = drawn.tables
+    kinds = [j.kind for j in drawn.joints.values() if j.kind != "point"]
+    links = sorted({ln for j in drawn.joints.values() for ln in j.links}, key=lambda n: (n != "ground", n))
+    edges = sum(len(j.links) - 1 for j in drawn.joints.values() if j.kind != "point")
+    lines = [model.name, "",
+             f"links {len(links)} ({', '.join(links)}); joints {len(kinds)} ("
+             + ", ".join(f"{kinds.count(k)} {k}" for k in ("R", "P", "RP") if kinds.count(k)) + f"), {edges} as pairs; "
+             f"points {sum(j.kind == 'point' for j in drawn.joints.values())}",
+             f"mobility {drawn.mobility} (Gruebler-Kutzbach), driven by "
+             + ", ".join(f"{name} ({'the angle of ' + link + ' from ' + a + ' to ' + b if link else 'the travel of ' + a})"
+                         for name, link, a, b in drawn.drivers),
+             f"loops: L = J - P + 1 = {edges} - {len(links)} + 1 = {len(drawn.loops)}", ""]
+    by_name = {lp["name"]: lp for lp in t["loop"]}
+    for k, (closing, cycle) in enumerate(drawn.loops):
+        name = f"loop{k + 1}_{closing}"
+        lines.append(f"{name}: " + " -> ".join(f"{link} ({entry} to {leave})" for link, entry, leave in cycle))
+        lines.append("  " + " + ".join(by_name[name]["vectors"]).replace("+ -", "- "))
+    lines.append("")
+    rows = []
+    for n, u in t["unknowns"].items():
+        guess = u["guess"] if isinstance(u, dict) else u
+        rows.append([n, fmt(guess, 8), (u.get("unit") if isinstance(u, dict) else None) or ""])
+    lines += ["unknowns (the drawing's values as guesses)", table(["unknown", "guess", "unit"], rows), ""]
+    rows = []
+    for n in drawn.dimensions:
+        p = t["parameters"][n]
+        rows.append([n, fmt(p["nominal"], 8), fmt(p.get("tol"), 4) if p.get("tol") is not None else "exact",
+                     p.get("unit") or model.length_unit or ""])
+    lines += ["dimensions (parameters)", table(["dimension", "nominal", "tol +-", "unit"], rows)]
+    eqs = [f"{k}: {v}" for k, v in t["equations"].items() if k.startswith(("lock_", "drive_"))]
+    if eqs:
+        lines += ["", "equations"] + [f"  {e}" for e in eqs]
+    return "\n".join(lines)

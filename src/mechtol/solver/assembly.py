@@ -44,7 +44,7 @@ from ..tables import html_table
 from .newton import (condition, condition_limit, involved_unknowns, linearize, newton, null_unknowns,
                      walk)
 
-__all__ = ["Solution", "Sweep", "solve", "sweep", "solution_of", "sweep_of", "model_of", "rebind"]
+__all__ = ["Solution", "Sweep", "solve", "sweep", "reach", "solution_of", "sweep_of", "model_of", "rebind"]
 
 logger = logging.getLogger(__name__)
 
@@ -400,6 +400,41 @@ def rebind(position: Solution | Sweep, model: Model) -> Solution | Sweep:
         raise ArgumentError(f"the reference solution belongs to another mechanism ({position.model.name}): "
                             "its parameters, inputs or unknowns differ from the model's")
     return dataclasses.replace(position, model=model)
+
+
+def reach(model: Model, input: str, span: float = 360.0, count: int = 73) -> tuple[float, float, bool]:
+    """How far ``input`` can be driven from its declared value by continuation, up to ``span`` (declared
+    units) either way: (low, high, whole). ``whole``: the whole span ahead is reached (a crank's full
+    turn: low is the declared value, high a span on); else (low, high) is the range between the places
+    it stops at on either side: a toggle, the end of its assembly, or a singular position such as a
+    parallelogram's change point (a grid point short of it).
+    """
+    start = model.inputs[input].value
+
+    def farthest(grid):
+        try:
+            sweep(model, input, grid)
+            return grid[-1], True
+        except AssemblyError as err:
+            if err.value is not None:
+                return err.value, False
+        except SingularError:
+            pass
+        lo, hi = 1, len(grid) - 1          # the longest prefix of the grid a sweep reaches (bisection)
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            try:
+                sweep(model, input, grid[:mid + 1])
+                lo = mid
+            except (AssemblyError, SingularError):
+                hi = mid - 1
+        return grid[lo], False
+
+    high, whole = farthest(np.linspace(start, start + span, count))
+    if whole:
+        return start, high, True
+    low, _ = farthest(np.linspace(start, start - span, count))
+    return low, high, False
 
 
 def sweep_of(subject: Sweep | Model, input: str | None = None, values: Sequence[float] | None = None, *,
