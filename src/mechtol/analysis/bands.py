@@ -79,6 +79,9 @@ class Band:
     normal_error: np.ndarray
     sweep: Sweep
     worst_case_normal: np.ndarray | None = None
+    #: the input values where the point stops (its speed along the sweep passes through zero): its
+    #: path has no normal there, and the band is NaN (not drawn) at them
+    stopped: tuple = ()
 
     def ellipse(self, k: int) -> Ellipse:
         return Ellipse(self.path[k], self.covariance[k], self.outputs)
@@ -104,8 +107,9 @@ def error_band(positions: Sweep | Model, input: str | None = None, *, outputs: S
     if outputs is None and model.point is None:      # before anything is swept
         raise MechtolError("the problem has no vector output (a point) to draw an error band for")
     outputs = model.default_outputs(outputs)
-    if len(outputs) not in (2, 3):
-        raise ArgumentError("an error band needs a point: two outputs (planar) or three (spatial)")
+    if len(outputs) not in (1, 2, 3):
+        raise ArgumentError("an error band needs a point, two outputs (planar) or three (spatial), or one "
+                            "scalar output")
     if sweep is not None:                            # the first API: error_band(model, sweep=...)
         sw = sweep_of(sweep)
     else:
@@ -117,20 +121,35 @@ def error_band(positions: Sweep | Model, input: str | None = None, *, outputs: S
     path = np.stack([sw.output(o) for o in outputs], axis=1)
     tangent = np.array([s.dy_dq[idx, k_in] for s in sens])
     V = np.array([s.covariance[np.ix_(idx, idx)] for s in sens])
+    if len(outputs) == 1:        # a scalar output (a speed, an acceleration): its own n-sigma band
+        worst = np.array([s.worst_case[idx[0]] for s in sens])
+        return Band(sw.input, sw.values, outputs, float(n), path, np.sign(tangent) + (tangent == 0),
+                    np.ones((len(sw.values), 1)), V, n * np.sqrt(V[:, 0, 0]), sw, worst)
+    # where the point stops (its speed along the sweep passes through zero) its path has no normal:
+    # the band is not drawn there, and says so (``stopped``), rather than spike
+    speed = np.linalg.norm(tangent, axis=1)
+    fine = np.isfinite(speed).all() and speed.max() > 0
+    stopped = ~(speed > STOPPED * speed.max()) if fine else np.ones(len(speed), bool)
+    if stopped.all():
+        raise MechtolError(f"the point does not move at {sw.input} = {sw.values[0]:g}: no path direction")
+    moving = np.where(stopped[:, None], np.nanmax(np.abs(tangent), axis=0) + 1.0, tangent)   # any direction: discarded
     if len(outputs) == 2:
-        u = path_normal(tangent)
+        u = path_normal(moving)
     else:          # a spatial path: the direction of largest spread in the plane normal to it
-        u = np.array([normal_spread(t, Vk)[1] for t, Vk in zip(tangent, V)])
-    if not np.all(np.isfinite(u)):
-        k = int(np.flatnonzero(~np.all(np.isfinite(u), axis=1))[0])
-        raise MechtolError(f"the point does not move at {sw.input} = {sw.values[k]:g}: no path direction")
-    tangent = tangent / np.linalg.norm(tangent, axis=1)[:, None]
-    normal_error = n * np.sqrt(np.einsum("ki,kij,kj->k", u, V, u))
+        u = np.array([normal_spread(t, Vk)[1] for t, Vk in zip(moving, V)])
+    tangent = moving / np.linalg.norm(moving, axis=1)[:, None]
+    normal_error = n * np.sqrt(np.maximum(np.einsum("ki,kij,kj->k", u, V, u), 0.0))   # round-off below 0
     if len(outputs) == 2:
         worst = np.array([s.worst_case_of(uk @ s.S[idx]) for s, uk in zip(sens, u)])
     else:
         worst = np.array([_worst_in_plane(s, s.S[idx], t) for s, t in zip(sens, tangent)])
-    return Band(sw.input, sw.values, outputs, float(n), path, tangent, u, V, normal_error, sw, worst)
+    normal_error[stopped], worst[stopped], u[stopped], tangent[stopped] = np.nan, np.nan, np.nan, np.nan
+    return Band(sw.input, sw.values, outputs, float(n), path, tangent, u, V, normal_error, sw, worst,
+                tuple(float(v) for v in sw.values[stopped]))
+
+
+#: a point whose speed along the sweep is below this fraction of its largest has stopped there
+STOPPED = 1e-8
 
 
 #: directions of the normal plane a spatial band's worst case is taken over (1 degree apart
@@ -190,7 +209,9 @@ def check_band(band: Band, *args, positions: Sequence[int] | None = None, sample
     errors, stderr = [], []
     for k, mc in zip(positions, runs):
         C = mc.covariance[np.ix_(idx, idx)]
-        if len(idx) == 2:
+        if len(idx) == 1:
+            sd = float(np.sqrt(C[0, 0]))
+        elif len(idx) == 2:
             u = band.normal[k]
             sd = float(np.sqrt(u @ C @ u))    # the spread along the normal
         else:                                 # the largest spread in the normal plane

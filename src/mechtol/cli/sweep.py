@@ -17,15 +17,18 @@ from ._common import (add_backend_arguments, add_problem_arguments, budget, conn
 
 def add_parser(sub):
     p = sub.add_parser(
-        "sweep", help="the n-sigma maximum normal error of a point over a sweep (Figure 4.4)",
+        "sweep", help="the n-sigma band over a sweep: a point's maximum normal error (Figure 4.4) or an output's",
         description="Solve every position of the input's sweep by continuation and print the point's "
-                    "path and its n-sigma maximum normal (perpendicular) error by the DLM; with "
+                    "path and its n-sigma maximum normal (perpendicular) error by the DLM, or with "
+                    "--output NAME a scalar output's n-sigma error (a speed, an acceleration); with "
                     "--samples, check it by Monte Carlo at some positions.")
     add_problem_arguments(p)
     p.add_argument("--input", metavar="NAME", help="the input to sweep (default: the one with a sweep)")
     p.add_argument("--point", metavar="NAME",
                    help="the point (a vector output) to band (default: the first; a problem described by its "
                         "joints names its point of interest first)")
+    p.add_argument("--output", metavar="NAME",
+                   help="band a scalar output instead (a speed, an acceleration: its n-sigma error)")
     p.add_argument("--sigma", type=float, default=3.0, metavar="N", help="sigma level (default 3)")
     p.add_argument("--samples", type=positive_int, metavar="N",
                    help="Monte Carlo samples per checked position (no check without it)")
@@ -44,6 +47,13 @@ def run(args) -> int:
     if not args.sigma > 0:
         raise ArgumentError("--sigma must be positive")
     outputs = None
+    if args.point is not None and args.output is not None:
+        raise ArgumentError("--point and --output: band one of them")
+    if args.output is not None:
+        if args.output not in model.compiled.output_names:
+            raise ArgumentError(f"--output {args.output}: not an output of the problem (one of "
+                                f"{', '.join(model.compiled.output_names)})")
+        outputs = (args.output,)
     if args.point is not None:
         out = model.outputs.get(args.point)
         if out is None or out.vector is None:

@@ -40,6 +40,7 @@ from .. import solver_options
 from ..errors import ProblemError, checked_number, did_you_mean, located
 from . import clearances
 from .declarations import unit_scale
+from .rates import Rates, input_rates, rate_scale
 from .expression import parse, parse_equation, parse_vector_term
 from .spatial import is_spatial, orientation_closure, term_components
 
@@ -94,16 +95,37 @@ class CompiledModel:
             angles.append)
         self._lookup, self._vectors = lookup, vectors      # kept for drawing the loops (loop_points)
         h, eq_names, eq_where, extension_outputs = _equations(model, lookup, angles.append, vectors)
-        y, y_scale = _outputs(model, lookup, angles.append, extension_outputs, vectors)
+        rates = Rates(self.U, self.q)
+        y, y_scale = _outputs(model, lookup, angles.append, extension_outputs, vectors, rates)
+        h = casadi.vertcat(*h) if h else casadi.SX(0, 1)
+        y = casadi.vertcat(*y) if y else casadi.SX(0, 1)
+        #: the highest time derivative the outputs take (0: none); the unknowns' rates, dt(u) and
+        #: dt2(u), are then unknowns too, solving the equations' own derivatives dt(h) = 0, dt2(h) = 0
+        self.rate_order = rates.order(y)
+        unknown_names, rate_units = [u.name for u in unknowns], []
+        if self.rate_order:
+            h, added = rates.augment(h, self.rate_order)
+            speeds = input_rates(model, lookup, rates, casadi.vertcat(y, h))
+            for k in range(1, self.rate_order + 1):
+                prefix = "dt" if k == 1 else "dt2"
+                eq_where += eq_where[:len(eq_names)]
+                unknown_names += [f"{prefix}({u.name})" for u in unknowns]
+                rate_units += [(f"{u.unit}/s" + ("^2" if k == 2 else "")) if u.unit else None for u in unknowns]
+            eq_names = eq_names + [f"{'dt' if k == 1 else 'dt2'}({n})" for k in range(1, self.rate_order + 1)
+                                   for n in eq_names]
+            self.U = added
+            h = casadi.substitute(h, casadi.vertcat(rates.qd, rates.qdd), speeds)
+            y = casadi.substitute(y, casadi.vertcat(rates.qd, rates.qdd), speeds)
+        #: the declared unit of each unknown, a rate's its unknown's per second ('' where none)
+        self.unknown_units = tuple([u.unit for u in unknowns] + rate_units)
         self.names = _Names(
             parameters=tuple(p.name for p in params) + tuple(block_names),
             inputs=tuple(i.name for i in inputs),
-            unknowns=tuple(u.name for u in unknowns),
+            unknowns=tuple(unknown_names),
             outputs=tuple(c for out in model.outputs.values() for c in out.components),
             equations=tuple(eq_names),
         )
-        self.h = casadi.vertcat(*h) if h else casadi.SX(0, 1)
-        self.y = casadi.vertcat(*y) if y else casadi.SX(0, 1)
+        self.h, self.y = h, y
         _warn_unused(model)
         B = casadi.jacobian(self.h, self.U)      # dh/dU: checked for structure, then linearized
         self._check_structure(eq_where, B.sparsity())
@@ -123,10 +145,12 @@ class CompiledModel:
         n_blk = self.X.shape[0] - len(params)         # the blocks' columns: lengths, nominal 0
         self.x_scale = np.array([unit_scale(p.unit) for p in params] + [1.0] * n_blk)
         self.q_scale = np.array([unit_scale(i.unit) for i in inputs])
-        self.u_scale = np.array([unit_scale(u.unit) for u in unknowns])
+        #: a rate dt(u) is in u's declared unit per second (deg/s for an angle in degrees)
+        self.u_scale = np.array([unit_scale(u.unit) for u in unknowns] * (1 + self.rate_order))
         self.y_scale = np.array(y_scale)
-        #: unknowns declared in degrees: reported wrapped to (-180, 180]
-        self.angle_unknowns = np.array([u.unit == "deg" for u in unknowns], dtype=bool)
+        #: unknowns declared in degrees: reported wrapped to (-180, 180] (never their rates)
+        self.angle_unknowns = np.array([u.unit == "deg" for u in unknowns] + [False] * len(unknowns) * self.rate_order,
+                                       dtype=bool)
 
         #: the parameters' means (nominal plus shift): every analysis is centred there
         zeros = [0.0] * n_blk
@@ -159,7 +183,8 @@ class CompiledModel:
         self.involved = np.array(casadi.which_depends(casadi.vertcat(self.h, self.y), self.X, 1, False)
                                  if self.X.shape[0] else [], dtype=bool)
         self.input_values = np.array([i.value for i in inputs]) * self.q_scale
-        self.guess = np.array([u.guess for u in unknowns]) * self.u_scale
+        #: the guesses; a rate's is 0 (its equations are linear in it: Newton's first step solves them)
+        self.guess = np.array([u.guess for u in unknowns] + [0.0] * len(unknowns) * self.rate_order) * self.u_scale
 
     def _functions(self, B) -> None:
         """The Functions every analysis shares (``B`` = dh/dU, already built)."""
@@ -394,12 +419,21 @@ def _equations(model, lookup, on_angle, vectors):
     return h, names, where, extension_outputs
 
 
-def _outputs(model, lookup, on_angle, extension_outputs, vectors):
+def _outputs(model, lookup, on_angle, extension_outputs, vectors, rates):
     """y, one entry per output component, and the scale of each."""
-    y, y_scale = [], []
+    y, y_scale, parts = [], [], {}
     for out in model.outputs.values():
+        start = len(y)
         with located("outputs", out.name):
-            if out.extension is not None:
+            if out.of is not None:
+                base = parts[out.of]
+                derive = rates.d1 if out.rate == 1 else rates.d2
+                comps = [derive(c) for c in base]
+                if out.norm:
+                    comps = [casadi.sqrt(sum(c * c for c in comps))]
+                y += comps
+                y_scale += [rate_scale(out.unit, out.rate, model.length_unit)] * len(comps)
+            elif out.extension is not None:
                 if (out.extension, out.name) not in extension_outputs:
                     raise ProblemError("declared by an extension that did not build it")
                 y.append(extension_outputs[(out.extension, out.name)])
@@ -409,8 +443,11 @@ def _outputs(model, lookup, on_angle, extension_outputs, vectors):
                 y += comps
                 y_scale += [1.0] * len(comps)
             else:
-                y.append(parse(out.expr, lookup, candidates=lookup.names, on_angle=on_angle))
-                y_scale.append(unit_scale(out.unit))
+                value = parse(out.expr, lookup, candidates=lookup.names, on_angle=on_angle, functions=rates.functions)
+                y.append(value)
+                order = rates.order(value)
+                y_scale.append(rate_scale(out.unit, order, model.length_unit) if order else unit_scale(out.unit))
+        parts[out.name] = y[start:]
     return y, y_scale
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import casadi
 import numpy as np
 
-from ..errors import ProblemError
+from ..errors import ProblemError, did_you_mean
 from .spatial import is_spatial
 
 __all__ = ["Parameter", "Input", "Unknown", "Output", "Loop", "Equation", "Cost", "Spec", "Clearance", "Feature",
@@ -70,12 +70,19 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Input:
-    """A driven input q: ``value`` for single analyses, ``sweep = (start, stop, count)``."""
+    """A driven input q: ``value`` for single analyses, ``sweep = (start, stop, count)``; its rates
+    for the outputs that are time derivatives: ``speed`` and ``acceleration`` (a number or an
+    expression of the parameters, a motor's toleranced speed, say) in ``speed_unit`` and
+    ``acceleration_unit`` (rad/s, deg/s, rpm; rad/s^2 ...; for a travel mm/s ...)."""
 
     name: str
     value: float
     unit: str | None = None
     sweep: tuple[float, float, int] | None = None
+    speed: str | float | None = None
+    speed_unit: str | None = None
+    acceleration: str | float | None = None
+    acceleration_unit: str | None = None
 
     def sweep_values(self) -> np.ndarray:
         """The swept values (declared unit), ends included."""
@@ -106,14 +113,29 @@ class Output:
     extension: int | None = None
     lsl: float | None = None
     usl: float | None = None
+    #: a time derivative of another output: ``rate`` 1 or 2 of the output ``of`` (its magnitude with
+    #: ``norm``); a vector output's rate is a vector (``vector`` then holds the components' axes)
+    rate: int = 0
+    of: str | None = None
+    norm: bool = False
+    axes: tuple[str, ...] | None = None
 
     @property
     def spatial(self) -> bool:
         """A vector output with a spatial term (:mod:`mechtol.model.spatial`): three components."""
+        if self.axes is not None:
+            return len(self.axes) == 3
         return self.vector is not None and any(is_spatial(t) for t in self.vector)
 
     @property
+    def is_vector(self) -> bool:
+        """A point: vector terms, or the rate of one (not its norm)."""
+        return self.vector is not None or self.axes is not None
+
+    @property
     def components(self) -> tuple[str, ...]:
+        if self.axes is not None:
+            return tuple(f"{self.name}.{axis}" for axis in self.axes)
         if self.vector is None:
             return (self.name,)
         return tuple(f"{self.name}.{axis}" for axis in ("xyz" if self.spatial else "xy"))
@@ -269,3 +291,50 @@ class DesignSpec:
     within: float | None = None
     at: tuple = ()
     margin: float = 0.25
+
+    def check(self, model) -> tuple[str, str]:
+        """Check this spec against a model's declarations; returns the input it sweeps and the point
+        it keeps (planar vector output).
+
+        Raises
+        ------
+        ProblemError
+            A variable that is not a length parameter or whose bounds do not hold its nominal,
+            an unknown objective, point or input (the key named, in table [design]).
+        """
+        if self.objective not in DESIGN_OBJECTIVES:
+            raise ProblemError(f"unknown design objective {self.objective!r} (one of {', '.join(DESIGN_OBJECTIVES)})",
+                               table="design", key="objective", hint=did_you_mean(str(self.objective),
+                                                                                   DESIGN_OBJECTIVES))
+        for name, (lo, hi) in self.variables.items():
+            where = {"table": "design", "key": f"variables.{name}"}
+            if name not in model.parameters:
+                raise ProblemError(f"'{name}' is not a declared parameter", **where,
+                                   hint=did_you_mean(str(name), model.parameters))
+            nominal = model.parameters[name].nominal
+            if not lo < nominal < hi:
+                raise ProblemError(f"the bounds [{lo:g}, {hi:g}] must hold its nominal {nominal:g}", **where)
+            if model.parameters[name].unit == "deg":
+                raise ProblemError("an angle (unit = \"deg\"): design moves lengths", **where)
+        sweeps = [i.name for i in model.inputs.values() if i.sweep is not None]
+        over = self.over
+        if over is None:
+            if len(sweeps) != 1:
+                raise ProblemError("name the input to sweep: over = \"...\" (" + (
+                    f"{len(sweeps)} inputs declare a sweep: {', '.join(sweeps)})" if sweeps
+                    else "no input declares a sweep)"), table="design", key="over")
+            over = sweeps[0]
+        elif not isinstance(over, str) or over not in sweeps:
+            raise ProblemError(f"over = {over!r} must name an input that declares a sweep"
+                               + (f" ({', '.join(sweeps)})" if sweeps else ""), table="design", key="over",
+                               hint=did_you_mean(str(over), sweeps))
+        planar = [o for o, out in model.outputs.items() if out.vector is not None and not out.spatial]
+        point = self.point if self.point is not None else (planar[0] if planar else None)
+        if point is None:
+            raise ProblemError("design needs a planar point (a vector output) whose path it keeps",
+                               table="design", key="point")
+        if not isinstance(point, str) or point not in planar:
+            raise ProblemError(f"point = {point!r} must name a planar vector output"
+                               + (f" ({', '.join(planar)})" if planar else " (the model declares none)"),
+                               table="design", key="point", hint=did_you_mean(str(point), planar))
+        return over, point

@@ -127,11 +127,15 @@ def _prepare(text: str) -> str:
 class _Builder:
     """Walks a syntax tree and builds the CasADi expression; rejects everything else."""
 
-    def __init__(self, source: str, lookup: Lookup, candidates: Callable[[], list[str]], on_angle=None):
+    def __init__(self, source: str, lookup: Lookup, candidates: Callable[[], list[str]], on_angle=None,
+                 functions: Mapping | None = None):
         self.source = source
         self.lookup = lookup
         self.candidates = candidates
         self.on_angle = on_angle
+        #: the functions that may be called: the language's, and the caller's (call-only: their
+        #: names stay free for declarations, dt for a parameter say)
+        self.functions = {**FUNCTIONS, **(functions or {})}
 
     def token(self, node: ast.AST) -> str:
         return ast.get_source_segment(self.source, node) or type(node).__name__
@@ -187,18 +191,19 @@ class _Builder:
         return value
 
     def call(self, node: ast.Call):
+        functions = self.functions
         if not isinstance(node.func, ast.Name):
-            self.fail(node, "'{token}': only the functions " + ", ".join(FUNCTIONS) + " may be called")
+            self.fail(node, "'{token}': only the functions " + ", ".join(functions) + " may be called")
         name = node.func.id
-        if name not in FUNCTIONS:
+        if name not in functions:
             self.fail(
                 node,
-                f"'{name}' is not a function of the expression language (allowed: {', '.join(FUNCTIONS)})",
-                did_you_mean(name, FUNCTIONS),
+                f"'{name}' is not a function of the expression language (allowed: {', '.join(functions)})",
+                did_you_mean(name, functions),
             )
         if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
             self.fail(node, "'{token}': functions take plain arguments only")
-        nargs, op = FUNCTIONS[name]
+        nargs, op = functions[name]
         if len(node.args) != nargs:
             self.fail(node, f"'{{token}}': {name} takes {nargs} argument{'s' if nargs > 1 else ''}, "
                             f"got {len(node.args)}")
@@ -215,7 +220,7 @@ def _names(symbols: Mapping | Lookup) -> tuple[Lookup, Callable[[], list[str]]]:
 
 
 def parse(text: object, symbols: Mapping | Lookup, *, candidates: Callable[[], list[str]] | None = None,
-          on_angle: Callable | None = None):
+          on_angle: Callable | None = None, functions: Mapping | None = None):
     """Parse one scalar expression into a CasADi SX.
 
     Parameters
@@ -229,6 +234,9 @@ def parse(text: object, symbols: Mapping | Lookup, *, candidates: Callable[[], l
         mapping's keys by default).
     on_angle : callable, optional
         Called with the argument of every sin, cos and tan (an angle, in radians).
+    functions : mapping, optional
+        More functions that may be called, ``name -> (number of arguments, operation)``: the
+        outputs' time derivatives ``dt`` and ``dt2``, recognised only where they are called.
 
     Raises
     ------
@@ -261,7 +269,7 @@ def parse(text: object, symbols: Mapping | Lookup, *, candidates: Callable[[], l
     except (ValueError, MemoryError, RecursionError) as err:  # null bytes, absurd nesting
         raise ProblemError(f"cannot parse '{text.strip()}': {err}") from None
     try:
-        return _Builder(source, lookup, candidates or default_candidates, on_angle).build(tree)
+        return _Builder(source, lookup, candidates or default_candidates, on_angle, functions).build(tree)
     except RecursionError:
         raise ProblemError(f"'{text.strip()[:40]}...' is nested too deeply") from None
 

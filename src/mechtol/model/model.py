@@ -39,16 +39,18 @@ from __future__ import annotations
 
 import copy
 import logging
+import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from ..errors import MechtolError, ProblemError, checked_number, did_you_mean, located
 from .compiled import CompiledModel
-from .declarations import (CLEARANCE_MODELS, COST_MODELS, DESIGN_OBJECTIVES, FEATURE_KINDS, SPEC_KINDS, Clearance,
+from .declarations import (CLEARANCE_MODELS, COST_MODELS, FEATURE_KINDS, SPEC_KINDS, Clearance,
                            Cost, Equation, Feature, Input, Loop, Output, Parameter, Spec, Unknown, unit_scale)
 from .distributions import process_ratio, resolve
 from .expression import check_name
+from .rates import rate_output, rate_scale
 from .spatial import rotation_factors
 
 __all__ = ["Model", "CompiledModel", "Parameter", "Input", "Unknown", "Output", "Cost", "Spec", "Clearance",
@@ -173,11 +175,26 @@ class Model:
         self._compiled = None
 
     def input(self, name: str, value: float | None = None, *, unit: str | None = None,
-              sweep: Sequence | None = None) -> Input:
-        """Declare a driven input q; ``sweep = (start, stop, count)`` (ends included)."""
+              sweep: Sequence | None = None, speed: str | float | None = None, speed_unit: str | None = None,
+              acceleration: str | float | None = None, acceleration_unit: str | None = None) -> Input:
+        """Declare a driven input q; ``sweep = (start, stop, count)`` (ends included).
+
+        ``speed`` and ``acceleration`` are its first and second time derivatives where outputs are
+        rates (``dt(...)``, ``dt2(...)``): numbers or expressions of the parameters, in ``speed_unit``
+        and ``acceleration_unit`` (default rad/s and rad/s^2 for an angle, the length unit per second
+        for a travel). They are held while one analysis runs, as the input itself is."""
         self._declare("inputs", name)
         with located("inputs", name):
             unit_scale(unit)
+            for rate, what, order in ((speed, "speed", 1), (acceleration, "acceleration", 2)):
+                if rate is not None and not isinstance(rate, str):
+                    checked_number(rate, what)
+            if speed_unit is not None:
+                rate_scale(speed_unit, 1, self.length_unit)
+            if acceleration_unit is not None:
+                rate_scale(acceleration_unit, 2, self.length_unit)
+            if acceleration is not None and speed is None:
+                raise ProblemError("an acceleration needs its speed: declare speed = ... too")
             if sweep is not None:
                 if isinstance(sweep, (str, bytes)) or not isinstance(sweep, Sequence) or len(sweep) != 3:
                     raise ProblemError(f"sweep must be [start, stop, count], got {sweep!r}")
@@ -194,7 +211,7 @@ class Model:
                     raise ProblemError("an input needs a value (or a sweep to start from)")
                 value = sweep[0]
             value = checked_number(value, "value")
-            i = Input(name, value, unit, sweep)
+            i = Input(name, value, unit, sweep, speed, speed_unit, acceleration, acceleration_unit)
         self.inputs[name] = i
         return i
 
@@ -252,20 +269,32 @@ class Model:
 
     def output(self, name: str, expr: str | float | None = None, *,
                vector: Sequence[str] | None = None, unit: str | None = None,
-               lsl: float | None = None, usl: float | None = None) -> Output:
-        """Declare a scalar output (``expr``) or a vector output (``vector`` terms).
+               lsl: float | None = None, usl: float | None = None, rate: int = 0, of: str | None = None,
+               norm: bool = False) -> Output:
+        """Declare a scalar output (``expr``), a vector output (``vector`` terms), or the time
+        derivative of another (``rate`` 1 or 2 ``of`` it; with ``norm`` its magnitude).
 
-        A vector output ``P`` gives the two outputs ``P.x`` and ``P.y``. ``lsl`` and
-        ``usl`` are specification limits of a scalar output (declared units), for the
-        predicted rejects of :func:`mechtol.analysis.reliability.rejects`.
+        A vector output ``P`` gives the two outputs ``P.x`` and ``P.y``; its rate ``VP`` gives
+        ``VP.x`` and ``VP.y``. An expression may take rates itself, ``dt(x)`` and ``dt2(x)``. ``lsl``
+        and ``usl`` are specification limits of a scalar output (declared units), for the
+        predicted rejects of :func:`mechtol.analysis.reliability.rejects`. A rate's unit is one of
+        rad/s, deg/s, rpm, mm/s ... (/s^2 for the second), converted like every other.
         """
         with located("outputs", str(name)):
             check_name(name)
             if name in self.outputs:
                 raise ProblemError(f"output '{name}' is declared twice")
+            if of is not None or rate:
+                out = rate_output(name, unit, lsl, usl, rate, of, norm, self.outputs, self.length_unit)
+                self.outputs[name] = out
+                self._compiled = None
+                return out
             if (expr is None) == (vector is None):
                 raise ProblemError("an output is either an expression or a vector, exactly one of them")
-            unit_scale(unit)
+            if unit is not None and isinstance(expr, str) and re.search(r"\bdt2?\s*\(", expr):
+                rate_scale(unit, 2 if re.search(r"\bdt2\s*\(", expr) else 1, self.length_unit)
+            else:
+                unit_scale(unit)
             if vector is not None:
                 if isinstance(vector, (str, bytes)) or not isinstance(vector, Sequence) or not vector:
                     raise ProblemError("vector must be a non-empty list of 'MAG @ ANGLE' terms")
@@ -436,50 +465,8 @@ class Model:
 
     def check_design(self, spec) -> tuple[str, str]:
         """Check a :class:`~mechtol.model.declarations.DesignSpec` against the declarations; returns the
-        input it sweeps and the point it keeps (planar vector output).
-
-        Raises
-        ------
-        ProblemError
-            A variable that is not a length parameter or whose bounds do not hold its nominal,
-            an unknown objective, point or input (the key named, in table [design]).
-        """
-        if spec.objective not in DESIGN_OBJECTIVES:
-            raise ProblemError(f"unknown design objective {spec.objective!r} (one of {', '.join(DESIGN_OBJECTIVES)})",
-                               table="design", key="objective", hint=did_you_mean(str(spec.objective),
-                                                                                   DESIGN_OBJECTIVES))
-        for name, (lo, hi) in spec.variables.items():
-            where = {"table": "design", "key": f"variables.{name}"}
-            if name not in self.parameters:
-                raise ProblemError(f"'{name}' is not a declared parameter", **where,
-                                   hint=did_you_mean(str(name), self.parameters))
-            nominal = self.parameters[name].nominal
-            if not lo < nominal < hi:
-                raise ProblemError(f"the bounds [{lo:g}, {hi:g}] must hold its nominal {nominal:g}", **where)
-            if self.parameters[name].unit == "deg":
-                raise ProblemError("an angle (unit = \"deg\"): design moves lengths", **where)
-        sweeps = [i.name for i in self.inputs.values() if i.sweep is not None]
-        over = spec.over
-        if over is None:
-            if len(sweeps) != 1:
-                raise ProblemError("name the input to sweep: over = \"...\" (" + (
-                    f"{len(sweeps)} inputs declare a sweep: {', '.join(sweeps)})" if sweeps
-                    else "no input declares a sweep)"), table="design", key="over")
-            over = sweeps[0]
-        elif not isinstance(over, str) or over not in sweeps:
-            raise ProblemError(f"over = {over!r} must name an input that declares a sweep"
-                               + (f" ({', '.join(sweeps)})" if sweeps else ""), table="design", key="over",
-                               hint=did_you_mean(str(over), sweeps))
-        planar = [o for o, out in self.outputs.items() if out.vector is not None and not out.spatial]
-        point = spec.point if spec.point is not None else (planar[0] if planar else None)
-        if point is None:
-            raise ProblemError("design needs a planar point (a vector output) whose path it keeps",
-                               table="design", key="point")
-        if not isinstance(point, str) or point not in planar:
-            raise ProblemError(f"point = {point!r} must name a planar vector output"
-                               + (f" ({', '.join(planar)})" if planar else " (the model declares none)"),
-                               table="design", key="point", hint=did_you_mean(str(point), planar))
-        return over, point
+        input it sweeps and the point it keeps (planar vector output): :meth:`DesignSpec.check`."""
+        return spec.check(self)
 
     def with_tolerances(self, tolerances: Mapping[str, float], *, name: str | None = None) -> Model:
         """A copy of this model with other tolerances (declared units; sigma = tol / the process

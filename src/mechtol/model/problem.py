@@ -65,9 +65,9 @@ JOINT_TABLES = ("joints", "links")
 _ENTRY_KEYS = {
     "parameters": ("nominal", "tol", "sigma", "distribution", "unit", "shift", "tol_minus", "tol_plus",
                    "cp", "cpk"),
-    "inputs": ("value", "unit", "sweep"),
+    "inputs": ("value", "unit", "sweep", "speed", "speed_unit", "acceleration", "acceleration_unit"),
     "unknowns": ("guess", "unit"),
-    "outputs": ("expr", "vector", "unit", "lsl", "usl"),
+    "outputs": ("expr", "vector", "unit", "lsl", "usl", "rate", "of", "norm"),
     "allocation": ("cost", "a", "b", "k", "m", "t_min", "t_max", "ratio"),
     "specs": ("type", "output", "point", "limit", "sigma_level", "over"),
     "clearances": ("pin", "hole", "radial", "model", "reaction"),
@@ -178,7 +178,9 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
 
     for name, value in _table(data, "inputs").items():
         e = _entry("inputs", name, value, "value")
-        model.input(name, e.get("value"), unit=e.get("unit"), sweep=e.get("sweep"))
+        model.input(name, e.get("value"), unit=e.get("unit"), sweep=e.get("sweep"), speed=e.get("speed"),
+                    speed_unit=e.get("speed_unit"), acceleration=e.get("acceleration"),
+                    acceleration_unit=e.get("acceleration_unit"))
 
     for name, value in _table(data, "unknowns").items():
         e = _entry("unknowns", name, value, "guess")
@@ -232,7 +234,7 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
             _expression(value, "outputs", name)
         e = _entry("outputs", name, value, "expr")
         model.output(name, e.get("expr"), vector=e.get("vector"), unit=e.get("unit"), lsl=e.get("lsl"),
-                     usl=e.get("usl"))
+                     usl=e.get("usl"), rate=e.get("rate", 0), of=e.get("of"), norm=e.get("norm", False))
 
     corr = _table(data, "correlation")
     _check_keys(corr, ["pairs"], "correlation")

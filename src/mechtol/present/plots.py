@@ -178,14 +178,14 @@ def projections(*, title: str, unit: str = "", names=("x", "y", "z"), boxes=(), 
 
 
 def band(values, error, *, title: str, input_label: str, unit: str = "", n: float = 3.0,
-         check=None, label: str | None = None, more=()):
+         check=None, label: str | None = None, more=(), quantity: str = "maximum normal error"):
     """The n-sigma maximum normal error along a sweep, with an optional Monte Carlo check.
 
     ``check`` is (values, errors, standard_errors, samples); ``more`` other curves,
     (label, values, errors, style) with style a dict of matplotlib keyword arguments.
     """
     fig, ax = _pyplot().subplots(figsize=(8, 4.5))
-    ax.plot(values, error, "-", color="tab:blue", lw=1.8, label=label or f"DLM, {n:g}σ maximum normal error")
+    ax.plot(values, error, "-", color="tab:blue", lw=1.8, label=label or f"DLM, {n:g}σ {quantity}")
     for name, x, y, style in more:
         ax.plot(x, y, label=name, **{"lw": 1.5, **style})
     if check is not None:
@@ -193,12 +193,13 @@ def band(values, error, *, title: str, input_label: str, unit: str = "", n: floa
         ax.errorbar(cv, ce, yerr=2 * np.asarray(cs), fmt="o", color="tab:red", ms=5, capsize=3,
                     label=f"Monte Carlo ({samples:,} samples per position, ±2 standard errors)")
     ax.set_xlabel(input_label)
-    ax.set_ylabel(f"maximum normal error{f' ({unit})' if unit else ''}")
+    label = quantity if quantity == "maximum normal error" else f"{n:g}σ {quantity}"
+    ax.set_ylabel(f"{label}{f' ({unit})' if unit else ''}")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    hi = max(np.max(error), np.max(check[1]) if check is not None else -np.inf,
-             *(np.max(y) for _, _, y, _ in more))
+    hi = max(np.nanmax(error), np.nanmax(check[1]) if check is not None else -np.inf,
+             *(np.nanmax(y) for _, _, y, _ in more))
     ax.set_ylim(0, hi * 1.15 if hi > 0 else 1)
     ax.set_xlim(np.min(values), np.max(values))
     return fig

@@ -162,6 +162,7 @@ def band_record(band, check=None) -> dict:
         "path": {o: [number(v) for v in band.path[:, k]] for k, o in enumerate(band.outputs)},
         "max_normal_error": [number(v) for v in band.normal_error],
         "worst_case_normal_error": [number(v) for v in band.worst_case_normal],
+        "stopped": list(band.stopped),
     }
     if check is not None:
         record["mc_check"] = {

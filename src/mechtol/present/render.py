@@ -55,6 +55,9 @@ def units(model) -> tuple[dict[str, str], dict[str, str]]:
     for group in (model.parameters, model.inputs, model.unknowns):
         for name, item in group.items():
             labels[name] = item.unit or ""
+    c = model.compiled
+    for name, unit in zip(c.unknown_names, c.unknown_units):      # the rates dt(u), dt2(u) too
+        labels.setdefault(name, unit or "")
     outputs = {}
     for out in model.outputs.values():
         for comp in out.components:
@@ -234,14 +237,21 @@ def band_text(model, record) -> str:
     """The path and its n-sigma normal error along a sweep (``mechtol sweep``)."""
     comps = record["outputs"]
     n = f"{record['n']:g}"
+    scalar = len(comps) == 1
     rows = [[fmt(v)] + [fmt(p, 7) for p in point] + [fmt(e, 5), fmt(w, 5)] for v, *point, e, w in
             zip(record["values"], *(record["path"][c] for c in comps), record["max_normal_error"],
                 record["worst_case_normal_error"])]
-    lines = [record["problem"], table([record["input"], *comps, f"{n}-sigma normal error", "worst case normal"],
+    error = f"{n}-sigma error" if scalar else f"{n}-sigma normal error"
+    lines = [record["problem"], table([record["input"], *comps, error, "worst case" if scalar else "worst case normal"],
                                       rows)]
     e, w = record["max_normal_error"], record["worst_case_normal_error"]
-    lines += ["", f"{n}-sigma maximum normal error from {fmt(min(e), 5)} to {fmt(max(e), 5)}; "
+    what = f"{n}-sigma error of {comps[0]}" if scalar else f"{n}-sigma maximum normal error"
+    e, w = [v for v in e if v is not None], [v for v in w if v is not None]
+    lines += ["", f"{what} from {fmt(min(e), 5)} to {fmt(max(e), 5)}; "
                   f"worst case (DLM) from {fmt(min(w), 5)} to {fmt(max(w), 5)}"]
+    if record.get("stopped"):
+        lines.append(f"note: the point stops at {record['input']} = " + ", ".join(fmt(v) for v in record["stopped"])
+                     + ": its path has no normal there, and the band is not given")
     if "mc_check" in record:
         ch = record["mc_check"]
         rows = [[fmt(v), fmt(record["max_normal_error"][record["values"].index(v)], 5), fmt(m, 5), fmt(s, 2)]
@@ -477,9 +487,14 @@ def band_figure(model, band, check=None):
     """The n-sigma maximum normal error of a band along its sweep (thesis Figure 4.4), with the
     Monte Carlo check where there is one."""
     unit = model.inputs[band.input].unit or ""
+    scalar = len(band.outputs) == 1
+    what = f"error of {band.outputs[0]}" if scalar else f"maximum normal error of {band.outputs[0][:-2]}"
+    _, out_units = units(model)
     return plots.band(band.values, band.normal_error, n=band.n,
-                      title=f"{model.name}: {band.n:g}σ maximum normal error of {band.outputs[0][:-2]}",
-                      input_label=f"{band.input}{f' ({unit})' if unit else ''}", unit=model.length_unit or "",
+                      title=f"{model.name}: {band.n:g}σ {what}",
+                      input_label=f"{band.input}{f' ({unit})' if unit else ''}",
+                      unit=(out_units.get(band.outputs[0]) if scalar else model.length_unit) or "",
+                      quantity=f"error of {band.outputs[0]}" if scalar else "maximum normal error",
                       check=None if check is None else (check.values, check.normal_error,
                                                         check.standard_error, check.samples))
 
