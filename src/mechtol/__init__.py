@@ -18,6 +18,7 @@ from ._version import __version__
 from .analysis.allocation import Allocation, allocate, verify
 from .analysis.bands import Band, BandCheck, check_band, error_band
 from .analysis.comparison import Comparison, compare
+from .analysis.cycle import CycleReliability, cycle_reliability
 from .analysis.dlm import Sensitivity, sensitivity, sensitivity_along
 from .analysis.ellipse import Ellipse
 from .analysis.moments import SecondOrder, second_order
@@ -35,13 +36,14 @@ from .solver.assembly import Solution, Sweep, solve, sweep
 __all__ = [
     # describe and solve
     "Model", "load", "loads", "solve", "sweep", "Solution", "Sweep",
-    # analyses: each takes a Solution (error_band: a Sweep)
+    # analyses: each takes a Solution (error_band, cycle_reliability: a Sweep)
     "sensitivity", "sensitivity_along", "vertices", "optimize", "monte_carlo", "second_order",
     "probability_below", "form", "design_points", "importance_sampling", "rejects", "compare", "error_band", "check_band",
-    "allocate", "verify",
+    "cycle_reliability", "allocate", "verify",
     # their results
     "Sensitivity", "Ellipse", "Vertices", "Optimum", "MonteCarlo", "SecondOrder", "Exceedance",
-    "MostProbablePoint", "DesignPoints", "Rejects", "Comparison", "Band", "BandCheck", "Allocation",
+    "MostProbablePoint", "DesignPoints", "Rejects", "Comparison", "Band", "BandCheck", "CycleReliability",
+    "Allocation",
     # errors
     "MechtolError", "ProblemError", "ArgumentError", "AllocationError", "SolveError", "ConvergenceError",
     "AssemblyError", "SingularError", "__version__",

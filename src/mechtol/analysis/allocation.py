@@ -8,18 +8,24 @@ t_min <= t_j <= t_max, subject to every specification
 - worst case:   sum_j |S_ij| t_j + (fixed)                      <= T
 - statistical:  n sqrt(sum_j (S_ij t_j / k_j)^2 + (fixed))      <= T
 - normal:       n sqrt(sum_j (u^T S_:j t_j / k_j)^2 + (fixed))  <= T
+- cycle:        P(t0) + integral of Rice's entry rate             <= p
+
 
 with S the DLM sensitivities, u the unit normal of a point's path, k_j the
 tol/sigma ratio of the process, and (fixed) what the toleranced parameters that
 are not allocated contribute. A spec ``over`` an input holds at every position
-of its sweep: all constraints at once.
+of its sweep: all constraints at once. A ``cycle`` spec bounds the share of mechanisms whose
+error leaves |e| <= limit anywhere in the sweep by ``probability``: its smooth first-order upper
+bound (:mod:`mechtol.analysis.cycle`: the share outside at one position plus the expected entries
+into the failure region along the cycle, both functions of the variances t_j^2 / k_j^2) is the
+constraint, and Monte Carlo with common samples through the nonlinear equations is its check.
 
 This is the DLM assumption: the sensitivities are evaluated once per position,
 at the nominal design, and kept fixed; they do not depend on the tolerances.
 The constraints are then linear or convex quadratic in t and the usual costs
 convex and decreasing, so IPOPT (through CasADi) finds the global optimum. The
 nonlinear truth is checked afterwards by :func:`verify` (vertex enumeration for
-worst-case specs, seeded Monte Carlo for statistical ones); ``iterations``
+worst-case specs, seeded Monte Carlo for statistical and cycle ones); ``iterations``
 re-allocates against limits tightened where that check fails, and the result says whether
 the final tolerances pass it.
 
@@ -45,7 +51,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import casadi
@@ -58,31 +64,14 @@ from ..model.distributions import process_ratio, wilson
 from ..model.model import Model
 from ..solver.assembly import solve, sweep
 from ..tables import html_table
-from .dlm import sensitivity, sensitivity_along
-from .ellipse import path_normal
-from .ellipsoid import normal_plane, normal_spread
+from .cycle import cycle_reliability
+from .dlm import sensitivity
 from .montecarlo import monte_carlo
+from .specs import bound_of, cycle_constraint, linearise, path_normal_of, with_limits
 from .worstcase import optimize, vertices
 
 __all__ = ["Allocation", "SpecResult", "Baseline", "Declared", "VertexCheck", "MonteCarloCheck",
-           "PositionCheck", "allocate", "verify", "AllocationError"]
-
-
-@dataclass(frozen=True)
-class _Linearised:
-    """One spec linearised: a row of coefficients per position it applies at."""
-
-    spec: object
-    values: np.ndarray          # input value of each row's position (declared units), or [nan]
-    g: np.ndarray               # (rows, allocated): d(spec quantity)/dX_j
-    fixed: np.ndarray           # (rows,): worst case sum or variance of the others
-    stride: int = 1             # rows per position (a spatial point's normal spec: its directions)
-
-    def achieved(self, t, ratios):
-        """The spec quantity at each position for tolerances t."""
-        if self.spec.kind == "worst_case":
-            return np.abs(self.g) @ t + self.fixed
-        return self.spec.sigma_level * np.sqrt((self.g / ratios) ** 2 @ t**2 + self.fixed)
+           "PositionCheck", "CycleCheck", "allocate", "verify", "AllocationError"]
 
 
 @dataclass(frozen=True)
@@ -189,6 +178,24 @@ class PositionCheck:
 
 
 @dataclass(frozen=True)
+class CycleCheck:
+    """A cycle spec checked by Monte Carlo with common samples through the nonlinear equations
+    (:func:`~mechtol.analysis.cycle.cycle_reliability`): the share ``probability`` that left the band
+    anywhere, its 95 % Wilson ``interval``, the rejects by kind; ``passed``: not significantly above
+    the ``target``."""
+
+    method: ClassVar[str] = "Monte Carlo over the cycle"
+    samples: int
+    seed: int
+    target: float
+    limit: float
+    probability: float
+    interval: tuple[float, float]
+    rejects: dict
+    passed: bool
+
+
+@dataclass(frozen=True)
 class MonteCarloCheck:
     """A statistical or normal spec checked by seeded Monte Carlo at some positions.
 
@@ -212,106 +219,19 @@ def _ratios(model, names):
     return np.array([process_ratio(model.parameters[n], model.costs[n].ratio) for n in names])
 
 
-#: a spatial point's normal spec holds along this many directions of its path's normal plane (5
-#: degrees apart over a half turn: the largest spread is missed by at most 1 - cos 2.5 deg, 0.1 %)
-PLANE_DIRECTIONS = 36
-
-
-def _path_normal(model, spec, s, *, plane: bool = False) -> tuple[list[int], np.ndarray]:
-    """A normal spec's point (its output indices) and the unit normal of its path at sensitivities s,
-    the path traced as the spec's ``over`` input (else the model's driving input) moves.
-
-    A spatial point's path has a normal plane: the direction of its largest spread there
-    (:func:`~mechtol.analysis.ellipsoid.normal_spread`), or with ``plane`` the rows of
-    :data:`PLANE_DIRECTIONS` directions of the plane, each of which the spec must hold along.
-    A planar point: its one normal (one row with ``plane``).
-    """
-    if not model.inputs:
-        raise AllocationError(f"spec '{spec.name}': a 'normal' spec needs an input that moves the point")
-    comps = [s.output_names.index(x) for x in model.outputs[spec.point].components]
-    tangent = s.dy_dq[comps, s.input_names.index(model.driving_input(spec.over))]
-    if len(comps) == 2:
-        u = path_normal(tangent)
-    else:
-        N = normal_plane(tangent)
-        angles = np.pi * np.arange(PLANE_DIRECTIONS) / PLANE_DIRECTIONS
-        u = (N @ np.stack([np.cos(angles), np.sin(angles)])).T if plane else \
-            normal_spread(tangent, s.covariance[np.ix_(comps, comps)])[1]
-    if not np.all(np.isfinite(u)):
-        raise AllocationError(f"spec '{spec.name}': the point does not move, its path has no normal")
-    return comps, (np.atleast_2d(u) if plane else u)
-
-
-def _linearise(model, spec, names) -> _Linearised:
-    c = model.compiled
-    if spec.over is not None:
-        sw = sweep(model, spec.over)
-        sens_list, values = sensitivity_along(sw), sw.values
-    else:
-        sens_list, values = [sensitivity(solve(model))], np.array([np.nan])
-    idx = [c.parameter_names.index(n) for n in names]
-    others = [k for k in range(len(c.parameter_names)) if c.toleranced[k] and c.parameter_names[k] not in names]
-    g, fixed, at = [], [], []
-    for s, value in zip(sens_list, values):
-        if spec.kind == "normal":     # one row per direction the spec holds along (a spatial point: several)
-            comps, U = _path_normal(model, spec, s, plane=True)
-            rows = [u @ s.S[comps] for u in U]
-        else:
-            rows = [s.S[s.output_names.index(spec.output)]]
-        for row in rows:
-            gains, extra = _joints(c, row, names, spec.kind == "worst_case")
-            g.append(row[idx] + gains)
-            if spec.kind == "worst_case":
-                fixed.append(float(np.abs(row[others]) @ s.tol[others]) + extra)
-            else:
-                fixed.append(float((row[others] ** 2) @ (s.sigma[others] ** 2)) + extra)
-            at.append(value)
-    return _Linearised(spec, np.array(at), np.array(g), np.array(fixed), len(at) // len(values))
-
-
-def _joints(c, row, names, worst: bool) -> tuple[np.ndarray, float]:
-    """What the joint clearances and zones (blocks) add to a spec's quantity for the row ``row``:
-    the coefficient of each allocated tolerance (a joint's diameters, or its radial clearance)
-    and the fixed rest (a worst case, or a variance).
-
-    A joint's worst case is c_max ||S_k||, c_max = (mu_hole - mu_pin + t_hole + t_pin)/2, so each
-    allocated diameter's tolerance enters with ||S_k||/2. Its variance is E[c^2]/m ||S_k||^2 (m = 2
-    on the circle, 4 in the disc), E[c^2] = ((mu_hole - mu_pin)/2)^2 + (s_hole^2 + s_pin^2)/4, so each
-    allocated sigma enters with ||S_k|| / (2 sqrt(m)). A radial clearance parameter: ||S_k||, and
-    ||S_k|| / sqrt(m). The rest is fixed.
-    """
-    gains, fixed = np.zeros(len(names)), 0.0
-    for b in c.blocks:
-        norm = math.hypot(row[b.columns[0]], row[b.columns[1]])
-        kind, *where = b.size
-        if kind == "constant" or not any(c.parameter_names[j] in names for j in where):
-            fixed += b.radius * norm if worst else (b.sigma * norm) ** 2
-            continue
-        m = 2.0 if b.draw == "contact" else 4.0
-        half = 0.5 if kind == "diameters" else 1.0       # dc/d(each diameter) or dc/d(radial)
-        mean = (c.nominal[where[0]] - c.nominal[where[1]]) / 2 if kind == "diameters" else c.nominal[where[0]]
-        fixed += mean * norm if worst else mean**2 / m * norm**2
-        for j in where:
-            name = c.parameter_names[j]
-            if name in names:
-                gains[names.index(name)] += half * norm if worst else half * norm / math.sqrt(m)
-            else:
-                fixed += half * c.tol[j] * norm if worst else (half * c.sigma[j] * norm) ** 2 / m
-    return gains, fixed
-
-
-def _spec_report(rows: list[_Linearised], t, ratios) -> dict[str, SpecResult]:
+def _spec_report(rows: list, t, ratios) -> dict[str, SpecResult]:
     out = {}
     for r in rows:
         a = r.achieved(t, ratios)
         k = int(np.argmax(a))
-        out[r.spec.name] = SpecResult(r.spec.kind, r.spec.limit, float(a[k]), bool(a[k] <= r.spec.limit * (1 + 1e-9)),
-                                      None if r.spec.over is None else {r.spec.over: float(r.values[k])})
+        bound = bound_of(r.spec)
+        where = None if r.spec.over is None or r.cycle is not None else {r.spec.over: float(r.values[k])}
+        out[r.spec.name] = SpecResult(r.spec.kind, bound, float(a[k]), bool(a[k] <= bound * (1 + 1e-9)), where)
     return out
 
 
 def _meets(rows, t, ratios) -> bool:
-    return all(np.all(r.achieved(t, ratios) <= r.spec.limit * (1 + 1e-9)) for r in rows)
+    return all(np.all(r.achieved(t, ratios) <= bound_of(r.spec) * (1 + 1e-9)) for r in rows)
 
 
 def _cost(model, names, t) -> tuple[float, dict]:
@@ -363,7 +283,10 @@ class _NLP:
         for j, nm in enumerate(names):
             f = f + model.costs[nm](t[j])
         params, g = [], []
-        for kind, positions in shapes:
+        for kind, positions, *levels in shapes:
+            if kind == "cycle":
+                g.append(cycle_constraint(positions, levels, t, params))
+                continue
             G = casadi.SX.sym("G", positions, n)        # |g| for worst case, (g/k)^2 for the others
             F = casadi.SX.sym("F", positions)
             T = casadi.SX.sym("T")
@@ -381,6 +304,13 @@ class _NLP:
         p = []
         for r in rows:
             T = limits[r.spec.name]
+            if r.cycle is not None:
+                cy = r.cycle
+                e0 = np.zeros(len(cy.weights))
+                e0[cy.start] = 1.0
+                p += [(r.g / ratios).ravel(order="F"), (cy.gd / ratios).ravel(order="F"), cy.F, cy.Fd, cy.Fc,
+                      cy.mean, cy.dmean, cy.weights, e0, [v for v, _ in cy.levels], [T]]
+                continue
             if r.spec.kind == "worst_case":
                 G, F = np.abs(r.g), r.fixed
             else:
@@ -427,15 +357,20 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
     ratios = _ratios(model, names)
     lo = np.array([model.costs[n].t_min for n in names])
     hi = np.array([model.costs[n].t_max for n in names])
-    rows = [_linearise(model, model.specs[s], names) for s in chosen]
+    rows = [linearise(model, model.specs[s], names) for s in chosen]
     for r in rows:   # a statistical limit enters squared: one whose square overflows is no limit to allocate to
-        if r.spec.kind != "worst_case" and not abs(r.spec.limit / r.spec.sigma_level) < 1e150:
+        if r.spec.kind in ("statistical", "normal") and not abs(r.spec.limit / r.spec.sigma_level) < 1e150:
             raise AllocationError(f"spec '{r.spec.name}': its limit {r.spec.limit:g} is too large to allocate "
                                   "against (a tolerance stack it could bind does not exist)")
     for r in rows:   # feasibility: the tightest tolerances must meet every spec
         a = r.achieved(lo, ratios)
-        if np.any(a > r.spec.limit * (1 + 1e-9)):
+        if np.any(a > bound_of(r.spec) * (1 + 1e-9)):
             k = int(np.argmax(a))
+            if r.cycle is not None:
+                raise AllocationError(
+                    f"spec '{r.spec.name}' cannot be met: even with every tolerance at its process minimum (t_min) "
+                    f"the first-order bound of the share leaving |e| <= {r.spec.limit:g} over {r.spec.over} is "
+                    f"{a[k]:.4g}, above {r.spec.probability:g}")
             where = "" if r.spec.over is None else f" at {r.spec.over} = {r.values[k]:g}"
             raise AllocationError(
                 f"spec '{r.spec.name}' cannot be met: even with every tolerance at its process minimum "
@@ -444,12 +379,13 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
                     r.spec.kind == "worst_case" and r.fixed[k] >= r.spec.limit) or (
                     r.spec.kind != "worst_case" and r.spec.sigma_level * math.sqrt(r.fixed[k]) >= r.spec.limit)
                    else ""))
-    shapes = tuple((r.spec.kind, len(r.values)) for r in rows)
+    shapes = tuple((r.spec.kind, len(r.values)) if r.cycle is None else
+                   ("cycle", len(r.cycle.weights), *(sign for _, sign in r.cycle.levels)) for r in rows)
     nlp = model.compiled.memo(("allocation", names, shapes), lambda: _NLP(model, names, shapes))
     # the declared tolerances in the allocated quantity (t = ratio x sigma)
     declared = np.array([model.parameters[n].sigma * r if model.parameters[n].toleranced else model.costs[n].t_max
                          for n, r in zip(names, ratios)])
-    limits = {r.spec.name: r.spec.limit for r in rows}     # what the NLP is asked for
+    limits = {r.spec.name: bound_of(r.spec) for r in rows}     # what the NLP is asked for
     done, checks, verified, unverified = 0, None, None, None
     while True:
         t, status = nlp(rows, ratios, lo, hi, np.clip(declared, lo, hi), limits)
@@ -457,7 +393,7 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
             raise SolveError(f"the allocation did not converge: IPOPT returned {status}")
         # IPOPT meets its constraints to ~1e-8: scale back by the largest common factor that
         # meets every (asked-for) limit exactly
-        asked = _with_limits(rows, limits)
+        asked = with_limits(rows, limits)
         t = np.clip(t, lo, hi)
         factor = _largest_factor(asked, t, ratios, lo, hi)
         if factor is not None and factor < 1:
@@ -474,17 +410,17 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
             unverified = (f"after {done} re-allocation{'s' * (done != 1)} the nonlinear check still fails for "
                           + ", ".join(r.spec.name for r in failing) + " (more iterations may mend it)")
             break
-        mendable = [r for r in failing if found.get(r.spec.name, 0.0) > r.spec.limit * (1 + 1e-9)]
+        mendable = [r for r in failing if found.get(r.spec.name, 0.0) > bound_of(r.spec) * (1 + 1e-9)]
         if not mendable:
             unverified = ("the nonlinear check fails for " + ", ".join(r.spec.name for r in failing)
                           + " because samples did not assemble, which tighter tolerances on these limits cannot mend")
             break
         for r in mendable:
-            limits[r.spec.name] *= r.spec.limit / found[r.spec.name]
+            limits[r.spec.name] *= bound_of(r.spec) / found[r.spec.name]
         done += 1
     total, costs = _cost(model, names, t)
     # the baselines meet the same (possibly tightened) limits as the allocation
-    asked = _with_limits(rows, limits)
+    asked = with_limits(rows, limits)
     baselines = {
         "scaled": _baseline(model, names, asked, declared, ratios, lo, hi, "declared tolerances scaled", total),
         "equal_contribution": _baseline(model, names, asked, _equal_shares(asked, ratios), ratios, lo, hi,
@@ -498,11 +434,6 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
                       done, rows, ratios, dict(limits), checks, verified, unverified)
 
 
-def _with_limits(rows, limits) -> list[_Linearised]:
-    """The rows with each spec's limit replaced by ``limits[spec name]``."""
-    return [replace(r, spec=replace(r.spec, limit=limits[r.spec.name])) for r in rows]
-
-
 def _equal_shares(rows, ratios) -> np.ndarray:
     """Tolerances (up to a common factor) with equal contributions where each parameter matters most."""
     weights = []
@@ -513,7 +444,7 @@ def _equal_shares(rows, ratios) -> np.ndarray:
     return np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), 1e6)
 
 
-def _vertex_worst(m, rows: _Linearised) -> float:
+def _vertex_worst(m, rows) -> float:
     """The nonlinear worst case of a worst-case spec's output by vertex enumeration at its positions (model m)."""
     output = rows.spec.output
     worst = 0.0
@@ -532,7 +463,7 @@ def _vertex_worst(m, rows: _Linearised) -> float:
     return worst
 
 
-def _positions(rows: _Linearised, positions: int, t, ratios):
+def _positions(rows, positions: int, t, ratios):
     """The rows (one per position: the first of its directions) a nonlinear check visits: ``positions``
     evenly spread ones and the one where the spec's linear quantity is largest at tolerances t, where
     the spec is active (a check that missed it would pass tolerances that fail there)."""
@@ -544,7 +475,7 @@ def _positions(rows: _Linearised, positions: int, t, ratios):
     return [int(k) * rows.stride for k in np.unique(np.append(spread, worst))]
 
 
-def _deviations(m, rows: _Linearised, k: int, samples: int, seed) -> tuple[np.ndarray, dict]:
+def _deviations(m, rows, k: int, samples: int, seed) -> tuple[np.ndarray, dict]:
     """Monte Carlo deviations of a statistical or normal spec's quantity at position k (model m).
 
     Normal specs: along the unit normal of the path at that position, as the band's own check
@@ -555,7 +486,7 @@ def _deviations(m, rows: _Linearised, k: int, samples: int, seed) -> tuple[np.nd
     ref = solve(m, at)
     run = monte_carlo(ref, samples=samples, seed=seed, keep_samples=True)
     if spec.kind == "normal":
-        comps, u = _path_normal(m, spec, sensitivity(ref))
+        comps, u = path_normal_of(m, spec, sensitivity(ref))
         return (run.values[:, comps] - run.nominal[comps]) @ u, run.failed
     k_out = c.index("outputs", spec.output)
     return run.values[:, k_out] - run.nominal[k_out], run.failed
@@ -577,7 +508,10 @@ def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed
     fraction within the limit is compared with the target P(|Z| <= n) of a normal
     variable at the spec's sigma level; passed if the target lies at or below the
     upper end of the 95 % Wilson interval of every position (the yield is not
-    significantly below the target). A normal spec measures each sample's deviation
+    significantly below the target). Cycle specs: Monte Carlo with ``samples`` common samples solved at
+    every position of the sweep (:func:`~mechtol.analysis.cycle.cycle_reliability`); passed if the
+    share that leaves the band anywhere is not significantly above the spec's probability (the lower end of
+    its Wilson interval at or below it). A normal spec measures each sample's deviation
     along the unit normal of the path at its position, as Figure 4.4's check does. The
     test :func:`allocate` re-allocates by (the same samples for the same seed).
     """
@@ -593,6 +527,14 @@ def _check(m, rows, samples, seed, positions, t, ratios) -> tuple[dict, dict]:
     checks, found = {}, {}
     for rows_ in rows:
         spec = rows_.spec
+        if spec.kind == "cycle":
+            r = cycle_reliability(sweep(m, spec.over), spec.point or spec.output, limit=spec.limit, samples=samples,
+                                  seed=seed, directions=1)
+            passed = bool(r.monte_carlo_ci[0] <= spec.probability)       # not significantly above the target
+            checks[spec.name] = CycleCheck(samples, seed, spec.probability, spec.limit, r.monte_carlo,
+                                           tuple(r.monte_carlo_ci), r.rejects, passed)
+            found[spec.name] = 0.0 if passed else r.monte_carlo
+            continue
         if spec.kind == "worst_case":
             worst = _vertex_worst(m, rows_)
             checks[spec.name] = VertexCheck(spec.limit, worst, bool(worst <= spec.limit * (1 + 1e-9)),

@@ -11,14 +11,17 @@ from pathlib import Path
 from ..analysis.allocation import allocate
 from ..analysis.bands import error_band
 from ..analysis.comparison import METHODS, compare
+from ..analysis.cycle import cycle_reliability
 from ..errors import MechtolError
 from ..present.files import save_figure, write_json, write_text
 from ..present.page import csv_tables, report_html
 from ..present.records import comparison_record
 from ..present.render import comparison_figure, comparison_markdown, histogram_figure, pareto_figure
+from ..present.sweeps import cycle_figure, cycle_markdown
 from ..solver.assembly import sweep
 from ..solver.sampling import DESIGNS
 from ._common import AT_HELP, load_problem, positive_int, seed
+from .sweep import limit_argument
 
 
 def add_parser(sub):
@@ -38,6 +41,10 @@ def add_parser(sub):
                    help="also the Sobol indices through the nonlinear model (N (k + 2) solves)")
     p.add_argument("--sobol-samples", type=positive_int, default=4096, metavar="N",
                    help="rows of the Sobol estimate, a power of two (default 4096)")
+    p.add_argument("--limit", action="append", default=[], metavar="NAME=EPS",
+                   help="also the share of mechanisms whose NAME (a point, or a scalar output) leaves "
+                        "|deviation| <= EPS anywhere over the swept input (as 'sweep --limit'); a problem's "
+                        "cycle specs add theirs. Monte Carlo with --samples common samples")
     p.add_argument("--format", choices=("markdown", "html", "csv"), default="markdown",
                    help="markdown (report.md with PNG figures, the default), html (one self-contained "
                         "report.html: every section, figures inline, opens offline) or csv (the tables)")
@@ -51,9 +58,11 @@ def run(args) -> int:
                      mc_options={"sampling": args.sampling, "keep_samples": args.format == "html"},
                      sobol_options={"samples": args.sobol_samples, "seed": args.seed})
     out = Path(args.out)
+    failed = {}
+    cycles = _cycles(args, model, failed)
     files = [write_json(out / "summary.json", comparison_record(result))]
     if args.format != "markdown":
-        files += _page(args, model, result, out)
+        files += _page(args, model, result, out, cycles, failed)
         if not args.quiet:
             for f in files:
                 print(f"wrote {f}", file=sys.stderr)
@@ -70,19 +79,46 @@ def run(args) -> int:
         if result.mc is not None and result.mc.values is not None:
             extra.append(f"histogram_{name}.png")
             files.append(save_figure(histogram_figure(result, name), out / extra[-1]))
-    files.append(write_text(out / "report.md", comparison_markdown(result, figure=figure, source=args.problem,
-                                                                   extra_figures=extra)))
+    page = comparison_markdown(result, figure=figure, source=args.problem, extra_figures=extra)
+    if cycles or "cycle" in failed:
+        pictures = {}
+        for name, r in cycles.items():
+            pictures[name] = f"cycle_{name}.png"
+            files.append(save_figure(cycle_figure(model, r), out / pictures[name]))
+        page = page.rstrip("\n") + "\n\n" + (cycle_markdown(cycles, pictures) if cycles else
+                                             f"## Over the cycle\n\nThe cycle probability failed: {failed['cycle']}\n")
+    files.append(write_text(out / "report.md", page))
     if not args.quiet:
         for f in files:
             print(f"wrote {f}", file=sys.stderr)
     return 0
 
 
-def _page(args, model, result, out: Path) -> list[Path]:
-    """report.html, or the tables as CSV files: with the band over the sweep and the allocation
-    where the problem has them."""
+def _cycles(args, model, failed: dict) -> dict:
+    """The cycle probabilities --limit and the problem's cycle specs ask for, over the swept input
+    (a spec's over its own); ``failed["cycle"]`` says why where they cannot be had."""
+    asked = [(limit_argument(model, text), None) for text in args.limit]
+    asked += [((s.point or s.output, s.limit), s.over) for s in model.specs.values() if s.kind == "cycle"]
+    if not asked:
+        return {}
+    swept = [i.name for i in model.inputs.values() if i.sweep is not None]
+    cycles = {}
+    try:
+        for (name, eps), over in asked:
+            if over is None and len(swept) != 1:
+                raise MechtolError(f"--limit {name}: the problem must sweep one input (it sweeps "
+                                   f"{len(swept) or 'none'})")
+            cycles[name] = cycle_reliability(sweep(model, over or swept[0]), name, limit=eps, samples=args.samples,
+                                             seed=args.seed)
+    except MechtolError as err:
+        failed["cycle"] = str(err)
+    return cycles
+
+
+def _page(args, model, result, out: Path, cycles: dict, failed: dict) -> list[Path]:
+    """report.html, or the tables as CSV files: with the band over the sweep, the cycle probabilities
+    and the allocation where the problem has them."""
     band = allocation = None
-    failed = {}
     swept = [i.name for i in model.inputs.values() if i.sweep is not None]
     if model.point is not None and len(model.point) in (2, 3) and len(swept) == 1:
         try:
@@ -96,12 +132,12 @@ def _page(args, model, result, out: Path) -> list[Path]:
             failed["allocation"] = str(err)
     if args.format == "csv":
         files = []
-        for name, rows in csv_tables(result, band, allocation, failed).items():
+        for name, rows in csv_tables(result, band, allocation, failed, cycles=cycles).items():
             buf = io.StringIO()
             csv.writer(buf, lineterminator="\n").writerows(rows)
             files.append(write_text(out / f"{name}.csv", buf.getvalue()))
         return files
     text = Path(args.problem).read_text(encoding="utf-8")
     page = report_html(result, source=args.problem, source_text=text, band=band, allocation=allocation,
-                       date=datetime.date.today().isoformat(), failed=failed)
+                       date=datetime.date.today().isoformat(), failed=failed, cycles=cycles)
     return [write_text(out / "report.html", page)]

@@ -1,16 +1,20 @@
-"""``mechtol sweep``: the error band of a point over a sweep of the input (thesis Figure 4.4)."""
+"""``mechtol sweep``: the error band of a point over a sweep of the input (thesis Figure 4.4), and with
+``--limit`` the share of mechanisms that leave the band anywhere in the cycle."""
 
 from __future__ import annotations
 
+import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from ..analysis.bands import check_band, error_band
+from ..analysis.cycle import cycle_reliability
 from ..errors import ArgumentError
 from ..present.files import save_figure
-from ..present.records import band_record
-from ..present.render import band_figure, band_text
+from ..present.records import band_record, cycle_record
+from ..present.sweeps import band_figure, band_text, cycle_figure, cycle_text
 from ._common import (add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
                       positive_int, progress_bar, seed)
 
@@ -21,7 +25,11 @@ def add_parser(sub):
         description="Solve every position of the input's sweep by continuation and print the point's "
                     "path and its n-sigma maximum normal (perpendicular) error by the DLM, or with "
                     "--output NAME a scalar output's n-sigma error (a speed, an acceleration); with "
-                    "--samples, check it by Monte Carlo at some positions.")
+                    "--samples, check it by Monte Carlo at some positions. With --limit NAME=EPS, also the "
+                    "share of mechanisms whose NAME (a point's path-normal error, or a scalar output's "
+                    "deviation) exceeds EPS anywhere in the cycle: by Monte Carlo through the nonlinear "
+                    "equations (with --samples), to first order, by Rice's upcrossing rate and its bound, "
+                    "beside the worst single position's.")
     add_problem_arguments(p)
     p.add_argument("--input", metavar="NAME", help="the input to sweep (default: the one with a sweep)")
     p.add_argument("--point", metavar="NAME",
@@ -35,7 +43,12 @@ def add_parser(sub):
     p.add_argument("--check-positions", type=positive_int, default=10, metavar="K",
                    help="how many evenly spread positions Monte Carlo checks (default 10)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
-    p.add_argument("--plot", metavar="FILE.png", help="also draw the band into this PNG file")
+    p.add_argument("--limit", action="append", default=[], metavar="NAME=EPS",
+                   help="the share of mechanisms whose NAME leaves |deviation| <= EPS (NAME's unit) anywhere in "
+                        "the sweep; NAME a point (its path-normal error) or a scalar output; NAME alone: the "
+                        "output's own lsl/usl. Repeatable. --samples N solves N common samples at every position")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="also draw the band into this PNG file (with --limit, each NAME's shares into FILE_NAME.png)")
     add_backend_arguments(p)
     p.set_defaults(run=run)
 
@@ -61,6 +74,7 @@ def run(args) -> int:
             raise ArgumentError(f"--point {args.point}: not a vector output of the problem (one of "
                                 f"{', '.join(vectors) or 'none'})")
         outputs = out.components
+    limits = [limit_argument(model, text) for text in args.limit]
     band = error_band(model, args.input, at=at, n=args.sigma, outputs=outputs)   # checks the point before sweeping
     check = None
     if args.samples:
@@ -69,8 +83,45 @@ def run(args) -> int:
         check = check_band(band, picks.round().astype(int), samples=args.samples, seed=args.seed,
                            backend=args.backend, scheduler=args.scheduler, progress=progress_bar(args),
                            sampling=args.sampling)
+    cycles = {}
+    for name, eps in limits:
+        if args.samples:
+            budget(args, band.sweep.solution(0), args.samples * len(band.values))
+        cycles[name] = cycle_reliability(band.sweep, name, limit=eps, samples=args.samples or 0, seed=args.seed,
+                                         progress=progress_bar(args, f"Monte Carlo over the cycle ({name})"))
     if args.plot:
-        path = save_figure(band_figure(model, band, check), args.plot)
+        written = [save_figure(band_figure(model, band, check), args.plot)]
+        plot = Path(args.plot)
+        for name, r in cycles.items():
+            written.append(save_figure(cycle_figure(model, r, args.sigma),
+                                       plot.with_name(f"{plot.stem}_{name}{plot.suffix}")))
         if not args.quiet:
-            print(f"wrote {path}", file=sys.stderr)
-    return emit(args, model, band_record(band, check), band_text)
+            for path in written:
+                print(f"wrote {path}", file=sys.stderr)
+    record = band_record(band, check)
+    if cycles:
+        record["cycle"] = {name: cycle_record(r) for name, r in cycles.items()}
+    return emit(args, model, record, _text)
+
+
+def _text(model, record) -> str:
+    return band_text(model, record) + ("\n\n" + cycle_text(model, record) if "cycle" in record else "")
+
+
+def limit_argument(model, text: str) -> tuple[str, float | None]:
+    """``NAME=EPS`` (or ``NAME``: the output's own lsl/usl) of --limit."""
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    names = [n for n, o in model.outputs.items() if o.is_vector] + list(model.compiled.output_names)
+    if name not in names:
+        raise ArgumentError(f"--limit {text}: '{name}' is neither a point nor an output of the problem "
+                            f"(one of {', '.join(names)})")
+    if not sep:
+        return name, None
+    try:
+        eps = float(value)
+    except ValueError:
+        raise ArgumentError(f"--limit {text}: EPS must be a number (in {name}'s unit), got {value!r}") from None
+    if not (eps > 0 and math.isfinite(eps)):
+        raise ArgumentError(f"--limit {text}: EPS must be a positive number (in {name}'s unit)")
+    return name, eps

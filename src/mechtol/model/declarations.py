@@ -144,7 +144,7 @@ class Output:
 #: cost-tolerance models: name -> the coefficients it needs (a always; b; and k or m)
 COST_MODELS = {"reciprocal": ("a", "b"), "power": ("a", "b", "k"), "exponential": ("a", "b", "m")}
 #: specification kinds
-SPEC_KINDS = ("worst_case", "statistical", "normal")
+SPEC_KINDS = ("worst_case", "statistical", "normal", "cycle")
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,10 @@ class Spec:
     ``worst_case``: sum_j |S_ij| t_j <= limit for ``output``; ``statistical``:
     n sqrt(sum_j (S_ij t_j / k_j)^2) <= limit; ``normal``: the n-sigma maximum normal
     error of the path of ``point`` (a vector output) <= limit. ``over``: an input whose
-    whole sweep must satisfy it (None: the input's declared value only).
+    whole sweep must satisfy it (None: the input's declared value only). ``cycle``: no more than
+    ``probability`` of the mechanisms leave |e| <= limit anywhere ``over`` the sweep, e the path-normal
+    error of a planar ``point`` or the deviation of a scalar ``output``
+    (:mod:`mechtol.analysis.cycle`).
     """
 
     name: str
@@ -191,6 +194,47 @@ class Spec:
     point: str | None = None
     sigma_level: float = 3.0
     over: str | None = None
+    probability: float | None = None
+
+    def check(self, model) -> None:
+        """This spec against the model's declarations: a ProblemError where it does not fit them."""
+        if self.kind not in SPEC_KINDS:
+            raise ProblemError(f"unknown spec kind {self.kind!r} (one of: {', '.join(SPEC_KINDS)})",
+                               hint=did_you_mean(str(self.kind), SPEC_KINDS))
+        for key, value in (("point", self.point), ("output", self.output), ("over", self.over)):
+            if value is not None and not isinstance(value, str):
+                raise ProblemError(f"{key} names an output or an input: a string, got {value!r}")
+        if self.kind == "cycle":
+            if (self.point is None) == (self.output is None):
+                raise ProblemError("a 'cycle' spec names a point (point = \"P\") or a scalar output (output = ...)")
+            if self.over is None:
+                raise ProblemError("a 'cycle' spec holds over a sweep: over = \"INPUT\"")
+            p = self.probability
+            if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0 < p < 1:
+                raise ProblemError(f"a 'cycle' spec needs the share of mechanisms allowed to leave the band, "
+                                   f"0 < probability < 1, got {p!r}")
+        elif self.probability is not None:
+            raise ProblemError(f"probability belongs to a 'cycle' spec, not a '{self.kind}' one")
+        if self.point is not None:
+            if self.output is not None and self.kind != "cycle":
+                raise ProblemError("a 'normal' spec names a point (a vector output): point = \"P\"")
+            if self.point not in model.outputs or model.outputs[self.point].vector is None:
+                raise ProblemError(f"'{self.point}' is not a vector output",
+                                   hint=did_you_mean(str(self.point), model.outputs))
+            if self.kind == "cycle" and len(model.outputs[self.point].components) != 2:
+                raise ProblemError(f"'{self.point}' is a spatial point: a 'cycle' spec limits a planar point or a "
+                                   "scalar output (one of its components, say)")
+        elif self.kind == "normal":
+            raise ProblemError("a 'normal' spec names a point (a vector output): point = \"P\"")
+        if self.kind in ("worst_case", "statistical") and (self.output is None or self.point is not None):
+            raise ProblemError(f"a '{self.kind}' spec names one output: output = \"...\"")
+        if self.output is not None:
+            components = [c for o in model.outputs.values() for c in o.components]
+            if self.output not in components:
+                raise ProblemError(f"'{self.output}' is not an output ({', '.join(components)})",
+                                   hint=did_you_mean(str(self.output), components))
+        if self.over is not None and (self.over not in model.inputs or model.inputs[self.over].sweep is None):
+            raise ProblemError(f"over = '{self.over}' must name an input that declares a sweep")
 
 
 @dataclass(frozen=True)

@@ -429,37 +429,16 @@ class Model:
         return c
 
     def spec(self, name: str, kind: str, *, limit: float, output: str | None = None,
-             point: str | None = None, sigma_level: float = 3.0, over: str | None = None) -> Spec:
+             point: str | None = None, sigma_level: float = 3.0, over: str | None = None,
+             probability: float | None = None) -> Spec:
         """Declare a specification for tolerance allocation (see :class:`Spec`)."""
         with located("specs", str(name)):
             check_name(name)
             if name in self.specs:
                 raise ProblemError(f"spec '{name}' is declared twice")
-            if kind not in SPEC_KINDS:
-                raise ProblemError(f"unknown spec kind {kind!r} (one of: {', '.join(SPEC_KINDS)})",
-                                   hint=did_you_mean(str(kind), SPEC_KINDS))
-            limit = checked_number(limit, "limit", positive=True)
-            sigma_level = checked_number(sigma_level, "sigma_level", positive=True)
-            for key, value in (("point", point), ("output", output), ("over", over)):
-                if value is not None and not isinstance(value, str):
-                    raise ProblemError(f"{key} names an output or an input: a string, got {value!r}")
-            if kind == "normal":
-                if point is None or output is not None:
-                    raise ProblemError("a 'normal' spec names a point (a vector output): point = \"P\"")
-                if point not in self.outputs or self.outputs[point].vector is None:
-                    raise ProblemError(f"'{point}' is not a vector output",
-                                       hint=did_you_mean(str(point), self.outputs))
-            else:
-                if output is None or point is not None:
-                    raise ProblemError(f"a '{kind}' spec names one output: output = \"...\"")
-                components = [c for o in self.outputs.values() for c in o.components]
-                if output not in components:
-                    raise ProblemError(f"'{output}' is not an output ({', '.join(components)})",
-                                       hint=did_you_mean(str(output), components))
-            if over is not None:
-                if over not in self.inputs or self.inputs[over].sweep is None:
-                    raise ProblemError(f"over = '{over}' must name an input that declares a sweep")
-            sp = Spec(name, kind, limit, output, point, sigma_level, over)
+            sp = Spec(name, kind, checked_number(limit, "limit", positive=True), output, point,
+                      checked_number(sigma_level, "sigma_level", positive=True), over, probability)
+            sp.check(self)
         self.specs[name] = sp
         return sp
 

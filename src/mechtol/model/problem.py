@@ -14,7 +14,7 @@ in full in ``docs/problem-format.md``; in short::
     [outputs]      y = "expr" | { expr, unit } | { vector = ["MAG @ ANGLE", ...] }
     [correlation]  pairs = [["r1", "r2", 0.3], ...]
     [allocation]   r1 = { cost = "reciprocal", a, b, t_min, t_max }  (tolerance allocation)
-    [specs]        name = { type = "worst_case" | "statistical" | "normal", output | point, limit, ... }
+    [specs]        name = { type = "worst_case" | "statistical" | "normal" | "cycle", output | point, limit, ... }
     [clearances]   J = { pin = "d_pin", hole = "d_hole" (or radial = c), model = "random" | "free" | "force",
                          reaction = ["Fx", "Fy"] (force) }     a loop or vector output names "J" or "-J"
     [features]     P = { position = t | flatness = t | profile = t, distribution, normal = "angle" }
@@ -69,7 +69,7 @@ _ENTRY_KEYS = {
     "unknowns": ("guess", "unit"),
     "outputs": ("expr", "vector", "unit", "lsl", "usl", "rate", "of", "norm"),
     "allocation": ("cost", "a", "b", "k", "m", "t_min", "t_max", "ratio"),
-    "specs": ("type", "output", "point", "limit", "sigma_level", "over"),
+    "specs": ("type", "output", "point", "limit", "sigma_level", "over", "probability"),
     "clearances": ("pin", "hole", "radial", "model", "reaction"),
     "features": ("position", "flatness", "profile", "distribution", "normal"),
 }
@@ -267,7 +267,7 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
             if key not in e:
                 raise ProblemError(f"missing '{key}'", table="specs", key=name)
         model.spec(name, e["type"], limit=e["limit"], output=e.get("output"), point=e.get("point"),
-                   sigma_level=e.get("sigma_level", 3.0), over=e.get("over"))
+                   sigma_level=e.get("sigma_level", 3.0), over=e.get("over"), probability=e.get("probability"))
 
     if "design" in data:       # last: it names parameters, inputs and outputs
         spec = _design(_table(data, "design"))

@@ -27,7 +27,8 @@ from .._version import __version__
 from ..tables import cell, html_table
 from . import plots
 from .records import comparison_record
-from .render import comparison_figure, band_figure, histogram_figure, pareto_figure
+from .render import comparison_figure, histogram_figure, pareto_figure
+from .sweeps import band_figure, cycle_figure, cycle_rows
 
 __all__ = ["report_html", "advice", "csv_tables", "CSS"]
 
@@ -227,17 +228,34 @@ def _sobol(result) -> str:
     return _section("Global sensitivity", *parts)
 
 
-def _band(model, band, check, failed: str | None = None) -> str:
+def _cycles(model, cycles, failed: str | None = None) -> list[str]:
+    """Each name's share of mechanisms leaving the band anywhere in the cycle: the methods, the notes
+    where they disagree, the figure."""
     if failed is not None:
-        return _section("Over the cycle", _p(f"The sweep over the cycle failed: {failed}", "note"))
+        return [_p(f"The cycle probability failed: {failed}", "note")]
+    parts = []
+    for name, r in (cycles or {}).items():
+        band = f"|deviation| ≤ {r.limit:g}" if r.deviation else "its limits"
+        parts.append(html_table(["method", "probability", "", "what it is"], cycle_rows(r),
+                                caption=f"The share of mechanisms whose {name} leaves {band} anywhere over {r.input}",
+                                digits=4))
+        parts += [_p(note, "note") for note in r.notes]
+        parts.append(_img(cycle_figure(model, r), f"{name} over the cycle"))
+    return parts
+
+
+def _band(model, band, check, failed: str | None = None, cycles=None, cycle_failed: str | None = None) -> str:
+    more = _cycles(model, cycles, cycle_failed)
+    if failed is not None:
+        return _section("Over the cycle", _p(f"The sweep over the cycle failed: {failed}", "note"), *more)
     if band is None:
-        return ""
+        return _section("Over the cycle", *more) if more else ""
     k = int(np.argmax(band.normal_error))
     text = (f"Over {len(band.values)} positions of {band.input} the {band.n:g}-sigma normal error of "
             f"{band.outputs[0][:-2]} runs from {band.normal_error.min():.5g} to {band.normal_error.max():.5g} "
             f"(largest at {band.input} = {band.values[k]:g}); its worst case from {band.worst_case_normal.min():.5g} "
             f"to {band.worst_case_normal.max():.5g}.")
-    return _section("Over the cycle", _p(text), _img(band_figure(model, band, check), "the band"))
+    return _section("Over the cycle", _p(text), _img(band_figure(model, band, check), "the band"), *more)
 
 
 def _allocation(allocation, failed: str | None = None) -> str:
@@ -254,12 +272,14 @@ def _allocation(allocation, failed: str | None = None) -> str:
 
 
 def report_html(result, *, source: str | None = None, source_text: str | None = None, band=None, check=None,
-                allocation=None, date: str | None = None, failed: Mapping[str, str] | None = None) -> str:
+                allocation=None, date: str | None = None, failed: Mapping[str, str] | None = None,
+                cycles: Mapping | None = None) -> str:
     """The page (a str of HTML) for a :class:`~mechtol.analysis.comparison.Comparison` and, optionally, the
     band over the sweep with its check and an allocation; ``date`` (none in a reproduction, which
     must regenerate byte for byte) and the problem file's text (for its hash) for the provenance.
-    ``failed``: {"band" or "allocation": why} for a part that was tried and could not be had; its
-    section says so instead of vanishing."""
+    ``failed``: {"band", "cycle" or "allocation": why} for a part that was tried and could not be had; its
+    section says so instead of vanishing. ``cycles``: {name: :class:`~mechtol.analysis.cycle.CycleReliability`},
+    shown over the band."""
     failed = dict(failed or {})
     model = result.model
     record = comparison_record(result)
@@ -272,7 +292,8 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             _p(model.description) if model.description else "",
             _problem(model, result), _position(model, result), _sensitivities(model, result, record),
             _worst_case(result), _monte_carlo(result, record), _limits(result), _sobol(result),
-            _band(model, band, check, failed.get("band")), _allocation(allocation, failed.get("allocation")),
+            _band(model, band, check, failed.get("band"), cycles, failed.get("cycle")),
+            _allocation(allocation, failed.get("allocation")),
             _section("What to tighten, what to relax",
                      "<ul>" + "".join(f"<li>{html.escape(t)}</li>" for t in lines) + "</ul>" if lines else
                      _p("Nothing varies.")),
@@ -282,7 +303,8 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             + "\n".join(b for b in body if b) + "\n</body></html>\n")
 
 
-def csv_tables(result, band=None, allocation=None, failed: Mapping[str, str] | None = None) -> dict[str, list[list]]:
+def csv_tables(result, band=None, allocation=None, failed: Mapping[str, str] | None = None, *,
+               cycles: Mapping | None = None) -> dict[str, list[list]]:
     """The page's tables as rows for CSV files (name -> rows, the first row the header); ``failed`` as
     for :func:`report_html`, in a table of its own."""
     sens, model = result.sensitivity, result.model
@@ -314,6 +336,9 @@ def csv_tables(result, band=None, allocation=None, failed: Mapping[str, str] | N
     if band is not None:
         out["band"] = [[band.input, *band.outputs, "normal_error", "worst_case_normal"]] + [
             [v, *p, e, w] for v, p, e, w in zip(band.values, band.path, band.normal_error, band.worst_case_normal)]
+    if cycles:
+        out["cycle"] = [["name", "method", "probability", "", "what it is"]] + [
+            [name, *row] for name, r in cycles.items() for row in cycle_rows(r)]
     if allocation is not None:
         out["allocation"] = [["parameter", "declared", "allocated", "cost"]] + [
             [n, allocation.declared.tolerances[n], t, allocation.costs[n]] for n, t in allocation.tolerances.items()]

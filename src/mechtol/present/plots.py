@@ -205,6 +205,49 @@ def band(values, error, *, title: str, input_label: str, unit: str = "", n: floa
     return fig
 
 
+def first_passage(values, mean, sigma, lower, upper, *, positions, pointwise, levels, title: str,
+                  input_label: str, unit: str = "", n: float = 3.0, mc_pointwise=None, mc_first_passage=None):
+    """Above, a quantity's first-order n-sigma band along a sweep against the limits it must stay within;
+    below, the share outside at each position (first order; Monte Carlo's dots) and the share that
+    has left the band by each position (Monte Carlo's steps), with the cycle probabilities ``levels``,
+    (label, value, style), as horizontal lines (log scale)."""
+    fig, (top, bottom) = _pyplot().subplots(2, 1, figsize=(8, 7.5), sharex=True,
+                                             gridspec_kw={"height_ratios": [1, 1.4]})
+    top.fill_between(values, mean - n * sigma, mean + n * sigma, color="tab:blue", alpha=0.25,
+                     label=f"first-order {n:g}σ band")
+    top.plot(values, mean, color="tab:blue", lw=1.2)
+    for level in (lower, upper):
+        if np.isfinite(level):
+            top.axhline(level, color="tab:red", lw=1.5, ls="--")
+    top.plot([], [], color="tab:red", ls="--", label="limit")
+    top.set_ylabel(f"deviation{f' ({unit})' if unit else ''}")
+    top.set_title(title)
+    top.grid(True, alpha=0.3)
+    top.legend(loc="best", fontsize=8)
+    floor = []
+    bottom.plot(values, pointwise, color="tab:blue", lw=1.6, label="outside at this position (first order)")
+    floor.append(np.nanmax(pointwise))
+    if mc_pointwise is not None:
+        bottom.plot(positions, np.where(mc_pointwise > 0, mc_pointwise, np.nan), "o", color="tab:blue", ms=3,
+                    label="outside at this position (Monte Carlo)")
+        bottom.step(positions, np.where(mc_first_passage > 0, mc_first_passage, np.nan), where="post",
+                    color="black", lw=1.6, label="left the band by this position (Monte Carlo)")
+    for label, value, style in levels:
+        if value is not None and value > 0:
+            bottom.axhline(value, label=label, **{"lw": 1.2, **style})
+            floor.append(value)
+    bottom.set_yscale("log")
+    top_p = max(floor) if floor else 1.0
+    bottom.set_ylim(top_p / 300, min(1.0, top_p * 3))
+    bottom.set_xlabel(input_label)
+    bottom.set_ylabel("share of mechanisms")
+    bottom.grid(True, alpha=0.3, which="both")
+    bottom.legend(loc="lower right", fontsize=7)
+    bottom.set_xlim(np.min(values), np.max(values))
+    fig.tight_layout()
+    return fig
+
+
 def curves(series, *, title: str, xlabel: str, ylabel: str, logy: bool = False, note: str | None = None):
     """Lines and markers against one x axis.
 

@@ -16,7 +16,7 @@ from ..analysis.precision import intervals, needed_for_fraction, needed_for_mean
 from ..solver.assembly import Solution
 
 __all__ = ["solution_record", "sensitivity_record", "monte_carlo_record", "comparison_record", "ellipsoid_record",
-           "band_record", "allocation_record", "spec_result_record", "baseline_record", "check_record",
+           "band_record", "cycle_record", "allocation_record", "spec_result_record", "baseline_record", "check_record",
            "rejects_record", "capability_record", "sobol_record", "design_record", "number"]
 
 
@@ -175,6 +175,31 @@ def band_record(band, check=None) -> dict:
     return record
 
 
+def cycle_record(r) -> dict:
+    """``mechtol sweep --limit NAME=EPS --json``'s ``"cycle": {NAME: ...}``: the share of mechanisms that
+    leave the band somewhere along the sweep (fractions), each method's, with what each one is, and the
+    first-order and Monte Carlo shares along the sweep's positions."""
+    k = np.arange(0, len(r.values), 2)
+    record = {
+        "limit": number(r.limit) if r.limit is not None else None,
+        "lsl": None if r.deviation else number(r.lower), "usl": None if r.deviation else number(r.upper),
+        "input": r.input, "closed": r.closed,
+        "monte_carlo": None if r.monte_carlo is None else number(r.monte_carlo),
+        "monte_carlo_ci": None if r.monte_carlo_ci is None else [number(v) for v in r.monte_carlo_ci],
+        "normal": number(r.normal), "normal_standard_error": number(r.normal_standard_error),
+        "upcrossing": number(r.upcrossing), "upcrossing_bound": number(r.upcrossing_bound),
+        "pointwise_max": number(r.pointwise_max), "worst_position": number(r.worst_position),
+        "samples": r.samples, "seed": r.seed if r.samples else None, "directions": r.directions,
+        "rejects": r.rejects, "refinement": r.refinement, "methods": dict(r.METHODS), "notes": list(r.notes),
+        "along": {"values": [number(v) for v in r.values[k]], "pointwise": [number(v) for v in r.pointwise[k]],
+                  "sigma": [number(v) for v in r.sigma[k]]},
+    }
+    if r.monte_carlo_pointwise is not None:
+        record["along"]["monte_carlo_pointwise"] = [number(v) for v in r.monte_carlo_pointwise]
+        record["along"]["monte_carlo_first_passage"] = [number(v) for v in r.monte_carlo_first_passage]
+    return record
+
+
 def allocation_record(allocation, verification=None) -> dict:
     """``mechtol allocate --json``: the allocated tolerances, costs, specs, baselines and checks."""
     record = {
@@ -214,6 +239,10 @@ def check_record(v) -> dict:
     if v.method == "vertex enumeration":
         return {"method": v.method, "limit": v.limit, "nonlinear_worst": v.nonlinear_worst, "passed": v.passed,
                 "positions": v.positions}
+    if v.method == "Monte Carlo over the cycle":
+        return {"method": v.method, "samples": v.samples, "seed": v.seed, "target": v.target, "limit": v.limit,
+                "probability": number(v.probability), "interval": [number(x) for x in v.interval],
+                "rejects": v.rejects, "passed": v.passed}
     return {"method": v.method, "samples": v.samples, "seed": v.seed, "target": v.target, "limit": v.limit,
             "worst_position": v.worst_position, "inside": v.inside, "interval": list(v.interval),
             "passed": v.passed,

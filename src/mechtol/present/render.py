@@ -25,7 +25,7 @@ from ..analysis.comparison import Comparison
 from . import plots
 
 __all__ = ["fmt", "table", "units", "header", "solution_text", "sensitivity_text", "comparison_text",
-           "band_text", "allocation_text", "comparison_markdown", "comparison_figure", "band_figure"]
+           "allocation_text", "comparison_markdown", "comparison_figure"]
 
 
 def fmt(x, digits: int = 6) -> str:
@@ -233,34 +233,6 @@ def comparison_text(model, record) -> str:
     return "\n".join(lines)
 
 
-def band_text(model, record) -> str:
-    """The path and its n-sigma normal error along a sweep (``mechtol sweep``)."""
-    comps = record["outputs"]
-    n = f"{record['n']:g}"
-    scalar = len(comps) == 1
-    rows = [[fmt(v)] + [fmt(p, 7) for p in point] + [fmt(e, 5), fmt(w, 5)] for v, *point, e, w in
-            zip(record["values"], *(record["path"][c] for c in comps), record["max_normal_error"],
-                record["worst_case_normal_error"])]
-    error = f"{n}-sigma error" if scalar else f"{n}-sigma normal error"
-    lines = [record["problem"], table([record["input"], *comps, error, "worst case" if scalar else "worst case normal"],
-                                      rows)]
-    e, w = record["max_normal_error"], record["worst_case_normal_error"]
-    what = f"{n}-sigma error of {comps[0]}" if scalar else f"{n}-sigma maximum normal error"
-    e, w = [v for v in e if v is not None], [v for v in w if v is not None]
-    lines += ["", f"{what} from {fmt(min(e), 5)} to {fmt(max(e), 5)}; "
-                  f"worst case (DLM) from {fmt(min(w), 5)} to {fmt(max(w), 5)}"]
-    if record.get("stopped"):
-        lines.append(f"note: the point stops at {record['input']} = " + ", ".join(fmt(v) for v in record["stopped"])
-                     + ": its path has no normal there, and the band is not given")
-    if "mc_check" in record:
-        ch = record["mc_check"]
-        rows = [[fmt(v), fmt(record["max_normal_error"][record["values"].index(v)], 5), fmt(m, 5), fmt(s, 2)]
-                for v, m, s in zip(ch["values"], ch["max_normal_error"], ch["standard_error"])]
-        lines += ["", f"Monte Carlo check ({ch['samples']} samples per position)",
-                  table([record["input"], "DLM", "Monte Carlo", "std error"], rows)]
-    return "\n".join(lines)
-
-
 def allocation_text(model, record) -> str:
     """Allocated tolerances, specs, baselines and checks (``mechtol allocate``)."""
     rows = []
@@ -284,7 +256,12 @@ def allocation_text(model, record) -> str:
         else:
             lines.append(f"baseline, {label}: {b['why']}")
     for name, v in record.get("verification", {}).items():
-        if v["method"] == "vertex enumeration":
+        if v["method"] == "Monte Carlo over the cycle":
+            lo, hi = v["interval"]
+            lines.append(f"check {name}: Monte Carlo over the cycle, {v['samples']} common samples, {fmt(v['probability'], 4)} "
+                         f"left |e| <= {fmt(v['limit'], 5)} somewhere (95 % CI {fmt(lo, 4)} - {fmt(hi, 4)}) against "
+                         f"{fmt(v['target'], 4)}: {'passed' if v['passed'] else 'FAILED'}")
+        elif v["method"] == "vertex enumeration":
             lines.append(f"check {name}: vertex enumeration at {v['positions']} position(s), nonlinear worst case "
                          f"{fmt(v['nonlinear_worst'], 6)} against {fmt(v['limit'], 5)}: "
                          f"{'passed' if v['passed'] else 'FAILED'}")
@@ -481,22 +458,6 @@ def _spatial_figure(result: Comparison):
         contours=[(f"{n:g}σ ellipsoid's outline", ellipsoid_outlines(e, n)) for n in (3.0, 6.0)
                   if e.variances[-1] > 0],
         vertices=vert, optimum=opt)
-
-
-def band_figure(model, band, check=None):
-    """The n-sigma maximum normal error of a band along its sweep (thesis Figure 4.4), with the
-    Monte Carlo check where there is one."""
-    unit = model.inputs[band.input].unit or ""
-    scalar = len(band.outputs) == 1
-    what = f"error of {band.outputs[0]}" if scalar else f"maximum normal error of {band.outputs[0][:-2]}"
-    _, out_units = units(model)
-    return plots.band(band.values, band.normal_error, n=band.n,
-                      title=f"{model.name}: {band.n:g}σ {what}",
-                      input_label=f"{band.input}{f' ({unit})' if unit else ''}",
-                      unit=(out_units.get(band.outputs[0]) if scalar else model.length_unit) or "",
-                      quantity=f"error of {band.outputs[0]}" if scalar else "maximum normal error",
-                      check=None if check is None else (check.values, check.normal_error,
-                                                        check.standard_error, check.samples))
 
 
 def pareto_figure(result: Comparison, outputs=None, top: int = 12):

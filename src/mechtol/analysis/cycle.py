@@ -1,0 +1,577 @@
+"""Reliability over a whole motion: the share of mechanisms that leave the band anywhere in the cycle.
+
+Figure 4.4's band answers, position by position, how large the n-sigma error is. A quality
+engineer asks what share of the mechanisms built will, somewhere in their cycle, move the point
+further than a limit: a first-passage (time-dependent) probability. It is never smaller than the
+worst single position's, and can be many times larger where different positions fail in
+different samples. :func:`cycle_reliability` gives it side by side by:
+
+``monte_carlo``
+    common samples through the nonlinear equations: each sample's parameters held fixed and
+    solved at every position of the sweep (all positions stacked in the same batched calls), its
+    largest error compared with the limit. Exact on the grid; between grid positions, a sample
+    whose local curvature says its peak may pass the limit there is solved at the midpoints on
+    either side (``refinement``). A sample that fails to assemble anywhere in the cycle is a reject,
+    counted by kind. The Wilson interval is its statistical error.
+``normal``
+    first order: the error at every position is linear in the same k varying parameters,
+    e(t) = s(t)^T dX, so the cycle probability is a k-dimensional integral over their normal model.
+    It is taken by directional simulation (Bjerager 1988): along a direction a of the standard
+    normal space the safe set, an intersection of slabs, is left at radius R(a), and
+    P = E[P(chi_k > R(a))], with its sampling error; exact for the linear model on the fine grid.
+``upcrossing``
+    the Poisson approximation of Rice's crossing rates of the first-order Gaussian process,
+    from the exact derivative of the error along the cycle (the path normal's own rate included):
+    on a closed cycle P = 1 - exp(-integral of (nu+(upper) + nu-(lower)) dt), no initial term;
+    on an open sweep P = 1 - (1 - P(t0)) exp(-...). An approximation: where the crossings of the
+    upper and the lower limit come in pairs (a sample crossing both) it approaches twice the truth,
+    and where samples stay outside over long stretches it falls short.
+``upcrossing_bound``
+    an upper bound of the first-order cycle probability: the smallest single-position probability
+    plus the expected number of entries into the failure region (every failing sample is outside
+    at that position or enters once at least). The smooth expression the ``cycle`` spec of
+    :func:`~mechtol.analysis.allocation.allocate` holds.
+``pointwise_max``
+    the worst single position's first-order probability (the Figure 4.4 view): a lower bound.
+
+The quantity is a planar point's deviation along the unit normal of its path (the band's own
+direction, :func:`~mechtol.analysis.ellipse.path_normal`) against |e| <= limit, a scalar output's
+deviation from its nominal against |e| <= limit, or a scalar output itself against its
+specification limits ``lsl``/``usl``. Derivatives along the cycle are per declared unit of the
+swept input (per degree of a crank), taken in the graph (:mod:`mechtol.model.rates`).
+
+Examples
+--------
+>>> import mechtol
+>>> m = mechtol.Model("crank pin with a loose pivot")
+>>> _ = m.parameter("x0", 0.0, tol=0.3); _ = m.parameter("y0", 0.0, tol=0.3); _ = m.parameter("r", 10.0)
+>>> _ = m.input("theta", 0, unit="deg", sweep=(0, 360, 73))
+>>> _ = m.output("P", vector=["x0 @ 0", "y0 @ 90deg", "r @ theta"])
+>>> r = cycle_reliability(mechtol.sweep(m), "P", limit=0.25, directions=20_000, seed=1)
+>>> round(r.normal, 2), round(math.exp(-0.25**2 / (2 * 0.1**2)), 2)   # max |e| is Rayleigh
+(0.04, 0.04)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import ClassVar
+
+import numpy as np
+from scipy import special
+
+from ..errors import ArgumentError, MechtolError, checkpoint
+from ..model.declarations import _ANGLE_UNITS
+from ..model.distributions import wilson
+from ..model.model import Model
+from ..solver.assembly import Sweep, model_of, sweep, sweep_of
+from ..solver.batch import OK, STATUS, Reference, solve_stacked
+from ..solver.sampling import seed_sequence
+from ..tables import html_table
+from .dlm import sensitivity_along
+from .ellipse import path_normal
+from .montecarlo import BLOCK, STACK, sample
+
+__all__ = ["CycleReliability", "cycle_reliability", "Process", "process", "outside", "crossing_rate", "levels_of",
+           "DIRECTIONS", "DISAGREE"]
+
+#: directions the first-order answer draws by default (its standard error is in the result)
+DIRECTIONS = 100_000
+#: a sample is solved between grid positions where its grid margin is within this multiple of the
+#: excursion its local curvature allows between them, h^2 |e''| / 8 (a factor 2 over the estimate)
+REFINE_SAFETY = 2.0
+#: two methods disagree beyond their statistical error at this many combined standard errors
+DISAGREE = 3.0
+#: a variance below this is zero (the floor keeps the crossing rates finite where nothing varies)
+_TINY = 1e-300
+
+
+@dataclass(frozen=True)
+class Process:
+    """The first-order error process along a sweep, on the fine grid (the sweep's positions and
+    the midpoints between them): the quantity x(t) = mean(t) + s(t)^T dX, its derivative along the
+    cycle x'(t) = dmean(t) + ds(t)^T dX, the band [lower, upper] it must stay in, and the
+    parameters' covariance (declared units; t in the swept input's declared unit)."""
+
+    name: str
+    input: str
+    values: np.ndarray             # (T,) the fine grid; values[0::2] are the sweep's positions
+    s: np.ndarray                  # (T, p) d x / d X
+    ds: np.ndarray                 # (T, p) d/dt of s
+    mean: np.ndarray               # (T,) the nominal quantity (0 for a deviation)
+    dmean: np.ndarray              # (T,)
+    lower: float
+    upper: float
+    covariance: np.ndarray         # (p, p)
+    closed: bool                   # a full turn of an angle: the first and last positions coincide
+    parameter_names: tuple
+    deviation: bool                # x is a deviation from the nominal (else the output itself)
+    components: tuple              # the outputs x is made of (a point's two, or one)
+    normal: np.ndarray | None      # (T, 2) a point's unit path normal
+
+    @property
+    def moments(self):
+        """(var, dvar, cov) of x and x' at each position."""
+        C = self.covariance
+        return (np.einsum("ti,ij,tj->t", self.s, C, self.s), np.einsum("ti,ij,tj->t", self.ds, C, self.ds),
+                np.einsum("ti,ij,tj->t", self.s, C, self.ds))
+
+
+@dataclass(frozen=True)
+class CycleReliability:
+    """The share of mechanisms that leave the band somewhere along a sweep, several ways (fractions).
+
+    ``values`` is the fine grid (the sweep's positions, ``values[0::2]``, and the midpoints);
+    ``pointwise``, ``mean`` (the nominal quantity: 0 for a deviation), ``sigma`` and ``crossing_rate``
+    (per declared unit of the input) are the first-order process there. ``monte_carlo`` is None
+    unless samples were asked for; then ``rejects`` counts the
+    failing samples by kind (``limit``: outside the band; else the first kind of failed solve met
+    along the cycle), ``refinement`` how many samples were solved between grid positions and how
+    many of them that added, and ``monte_carlo_pointwise``/``monte_carlo_first_passage`` give, at
+    each sweep position, the share outside there and the share that has left the band by then.
+    ``notes`` says where two methods disagree beyond their stated approximation. :attr:`METHODS`
+    says what each number is.
+    """
+
+    name: str
+    input: str
+    values: np.ndarray
+    lower: float
+    upper: float
+    deviation: bool
+    closed: bool
+    pointwise: np.ndarray
+    mean: np.ndarray
+    sigma: np.ndarray
+    crossing_rate: np.ndarray
+    normal: float
+    normal_standard_error: float
+    directions: int
+    upcrossing: float
+    upcrossing_bound: float
+    pointwise_max: float
+    worst_position: float
+    monte_carlo: float | None = None
+    monte_carlo_ci: tuple | None = None
+    samples: int = 0
+    seed: object = None
+    rejects: dict | None = None
+    refinement: dict | None = None
+    monte_carlo_pointwise: np.ndarray | None = field(default=None, repr=False)
+    monte_carlo_first_passage: np.ndarray | None = field(default=None, repr=False)
+    notes: tuple = ()
+
+    METHODS: ClassVar[dict] = {
+        "monte_carlo": "exact on the grid, through the nonlinear equations, refined between grid positions; "
+                       "statistical error: the 95 % Wilson interval",
+        "normal": "first order (linear in the parameters, their normal model), exact on the fine grid; "
+                  "sampling error: normal_standard_error",
+        "upcrossing": "approximation: Poisson crossings (Rice) of the first-order process"
+                      "; on a closed cycle no initial term",
+        "upcrossing_bound": "upper bound of the first-order answer: the smallest single-position probability "
+                            "plus the expected entries into the failure region",
+        "pointwise_max": "lower bound: the worst single position's first-order probability (Figure 4.4's view)",
+    }
+
+    @property
+    def limit(self) -> float | None:
+        """The half-width of a deviation's band (None where the band is the output's own lsl/usl)."""
+        return self.upper if self.deviation else None
+
+    @property
+    def positions(self) -> np.ndarray:
+        """The sweep's own positions (the fine grid without its midpoints)."""
+        return self.values[0::2]
+
+    def _repr_html_(self) -> str:
+        rows = [[k, getattr(self, k), self.METHODS[k]] for k in ("monte_carlo", "normal", "upcrossing",
+                                                                 "upcrossing_bound", "pointwise_max")]
+        return html_table(["method", "probability", "what it is"], rows,
+                          caption=f"{self.name}: the share that leaves the band over {self.input}", digits=4)
+
+
+def _limits(model, name, limit):
+    """(lower, upper, deviation) of the quantity: |e| <= limit, or a scalar output's lsl/usl."""
+    if limit is not None:
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0 or not math.isfinite(limit):
+            raise ArgumentError(f"the limit of {name} must be a positive number (its unit), got {limit!r}")
+        return -float(limit), float(limit), True
+    out = model.outputs.get(name)
+    if out is None or out.is_vector or (out.lsl is None and out.usl is None):
+        raise ArgumentError(f"{name}: give a limit (the largest deviation, its unit), or declare lsl/usl "
+                            "on a scalar output")
+    return (-math.inf if out.lsl is None else out.lsl), (math.inf if out.usl is None else out.usl), False
+
+
+def _owner(model, name) -> tuple[str, tuple, int | None]:
+    """(the declared output ``name`` belongs to, the components the quantity is made of, the
+    component's index in its owner (None: the whole output))."""
+    out = model.outputs.get(name)
+    if out is not None:
+        if out.is_vector and len(out.components) != 2:
+            raise MechtolError(f"{name} is a spatial point: its cycle probability is not given (its normal "
+                               "direction turns in its normal plane); limit one of its components instead")
+        return name, tuple(out.components), None
+    for owner in model.outputs.values():
+        if name in owner.components:
+            return owner.name, (name,), owner.components.index(name)
+    points = [n for n, o in model.outputs.items() if o.is_vector]
+    raise ArgumentError(f"'{name}' is neither a point nor an output of the problem "
+                        f"(points: {', '.join(points) or 'none'}; outputs: {', '.join(model.compiled.output_names)})")
+
+
+def _closed(model, sw) -> bool:
+    """A full turn of an angle: the sweep ends where it began."""
+    scale = _ANGLE_UNITS.get(model.inputs[sw.input].unit or "rad")
+    if scale is None or len(sw.values) < 3:
+        return False
+    return bool(abs(abs(sw.values[-1] - sw.values[0]) * scale - 2 * math.pi) < 1e-9)
+
+
+def _fine(values) -> np.ndarray:
+    fine = np.empty(2 * len(values) - 1)
+    fine[0::2], fine[1::2] = values, 0.5 * (values[:-1] + values[1:])
+    return fine
+
+
+def _held(sw) -> tuple[dict, dict]:
+    """The other inputs' values and the parameters a sweep was solved with (declared units), to
+    solve the same positions again."""
+    c = sw.model.compiled
+    at = {n: float(sw.q[0][k] / c.q_scale[k]) for k, n in enumerate(c.input_names) if n != sw.input}
+    params = {n: float(sw.X[k] / c.x_scale[k]) for k, n in enumerate(c.parameter_names)
+              if sw.X[k] != c.nominal[k]}
+    return at, params
+
+
+def _rate_unit(unit, order):
+    # the rate of an angle in deg/s (per degree of the input: its own unit per second); of anything
+    # else mechtol's internal unit per second, which is the declared one
+    return (f"deg/s{'^2' * (order == 2)}") if unit == "deg" else None
+
+
+def _with_rates(model, input, owner, order) -> tuple[Model, list[str]]:
+    """A copy of ``model`` whose swept input moves at 1 of its declared unit per second (the others
+    held) with the rates of ``owner`` up to ``order`` as outputs: d/dt is then d/d(input)."""
+    m = model.copy(name=model.name)
+    for k, inp in model.inputs.items():
+        m.inputs[k] = replace(inp, speed=1.0 if k == input else 0.0, speed_unit=None, acceleration=None,
+                              acceleration_unit=None)
+    names = []
+    for r in range(1, order + 1):
+        name, i = f"{owner}_d{r}", 0
+        while name in m.outputs or any(name in o.components for o in m.outputs.values()):
+            i += 1
+            name = f"{owner}_d{r}_{i}"
+        m.output(name, rate=r, of=owner, unit=_rate_unit(model.outputs[owner].unit, r))
+        names.append(name)
+    return m, names
+
+
+def process(positions: Sweep | Model, name: str | None = None, *, limit: float | None = None,
+            input: str | None = None, values: Sequence[float] | None = None, at=None) -> Process:
+    """The first-order error process of ``name`` (a planar point, else a scalar output) along the sweep.
+
+    Raises
+    ------
+    MechtolError
+        The point stops somewhere on the sweep (its path has no normal there), or it is spatial.
+    """
+    model = model_of(positions)
+    name = model.point if name is None else name
+    if name is None:
+        raise ArgumentError("the problem has no point (a vector output): name an output to limit")
+    owner, components, component = _owner(model, name)
+    lower, upper, deviation = _limits(model, name, limit)
+    sw = sweep_of(positions, input, values, at=at)
+    point = len(components) == 2
+    rates, rate_names = _with_rates(model, sw.input, owner, 2 if point else 1)
+    held, params = _held(sw)
+    fine = _fine(sw.values)
+    swr = sweep(rates, sw.input, fine, at=held, parameters=params)
+    sens = sensitivity_along(swr)
+    c = rates.compiled
+
+    def rows(out_name):
+        base = rates.outputs[out_name]
+        names = base.components if component is None else (base.components[component],)
+        idx = [c.index("outputs", n) for n in names]
+        return (np.stack([swr.output(n) for n in names], axis=1), np.array([s.S[idx] for s in sens]))
+
+    y, S = rows(owner)
+    dy, dS = rows(rate_names[0])
+    if point:
+        ddy, _ = rows(rate_names[1])
+        speed = np.linalg.norm(dy, axis=1)
+        if not np.all(speed > 1e-8 * speed.max()):
+            stops = fine[~(speed > 1e-8 * speed.max())]
+            raise MechtolError(f"{name} stops at {sw.input} = {', '.join(f'{v:g}' for v in stops[:5])}: its path has "
+                               "no normal there, so its path-normal error is undefined; limit a scalar output instead")
+        n = path_normal(dy)
+        # n = J dy / |dy| (J a quarter turn), so dn/dt = J (ddy - t (t . ddy)) / |dy| with t the unit tangent
+        t = dy / speed[:, None]
+        w = (ddy - t * np.einsum("ti,ti->t", t, ddy)[:, None]) / speed[:, None]
+        dn = path_normal(w) * np.linalg.norm(w, axis=1)[:, None]
+        dn = np.where(np.isfinite(dn), dn, 0.0)                 # w = 0: the normal does not turn
+        s = np.einsum("ti,tij->tj", n, S)
+        ds = np.einsum("ti,tij->tj", dn, S) + np.einsum("ti,tij->tj", n, dS)
+        mean, dmean = np.zeros(len(fine)), np.zeros(len(fine))
+    else:
+        n = None
+        s, ds = S[:, 0], dS[:, 0]
+        mean, dmean = (np.zeros(len(fine)), np.zeros(len(fine))) if deviation else (y[:, 0], dy[:, 0])
+    return Process(name, sw.input, fine, s, ds, mean, dmean, lower, upper, sens[0].parameter_covariance,
+                   _closed(model, sw), tuple(c.parameter_names), deviation, components, n)
+
+
+def outside(mean, sigma, lower, upper, ndtr=special.ndtr):
+    """First-order P(x outside [lower, upper]) for x normal(mean, sigma)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = ndtr((lower - mean) / sigma) + ndtr((mean - upper) / sigma)
+    return np.where(sigma > 0, p, ((mean < lower) | (mean > upper)).astype(float))
+
+
+def _phi(x, exp=np.exp):
+    return exp(-0.5 * x * x) / math.sqrt(2 * math.pi)
+
+
+def _excess(mu, sc, exp=np.exp, ndtr=special.ndtr):
+    """E[max(Y, 0)] for Y normal(mu, sc): sc phi(mu/sc) + mu Phi(mu/sc), sc > 0."""
+    return sc * _phi(mu / sc, exp) + mu * ndtr(mu / sc)
+
+
+def levels_of(lower: float, upper: float) -> tuple:
+    """The finite limits of a band as (level, +1 for the upper, -1 for the lower)."""
+    return tuple((v, sign) for v, sign in ((upper, 1.0), (lower, -1.0)) if math.isfinite(v))
+
+
+def crossing_rate(process_: Process | None, var=None, dvar=None, cov=None, *, mean=None, dmean=None, levels=None,
+                  sqrt=np.sqrt, exp=np.exp, ndtr=special.ndtr, fmax=np.maximum):
+    """Rice's rate of entries into the failure region, nu+(upper) + nu-(lower), at each position
+    (per declared unit of the input), for the first-order Gaussian process: x normal(mean, var), x'
+    given x = u normal(dmean + cov/var (u - mean), dvar - cov^2/var). What is not given is the
+    process'. The operations may be CasADi's (the allocation's NLP), and the arguments its expressions."""
+    if var is None:
+        var, dvar, cov = process_.moments
+    mean = process_.mean if mean is None else mean
+    dmean = process_.dmean if dmean is None else dmean
+    levels = levels_of(process_.lower, process_.upper) if levels is None else levels
+    var = var + _TINY
+    sigma = sqrt(var)
+    sc = sqrt(fmax(dvar - cov * cov / var, 0.0) + _TINY)
+    rate = 0.0
+    for level, sign in levels:
+        z = (level - mean) / sigma
+        mu = dmean + cov / var * (level - mean)
+        rate = rate + _phi(z, exp) / sigma * _excess(sign * mu, sc, exp, ndtr)
+    return rate
+
+
+def _integral(rate, values):
+    return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.abs(np.diff(values))))
+
+
+def _first_order(proc: Process, directions: int, seed) -> tuple[float, float]:
+    """P(x leaves [lower, upper] somewhere on the fine grid) of the linear model, by directional
+    simulation in the standard normal space of the varying parameters; (p, its standard error)."""
+    if np.any((proc.mean < proc.lower) | (proc.mean > proc.upper)):
+        return 1.0, 0.0                        # the nominal itself is outside: every sample is a reject
+    w, V = np.linalg.eigh(proc.covariance)
+    keep = w > 1e-14 * max(w.max(), _TINY)
+    if not keep.any():
+        return 0.0, 0.0
+    a = proc.s @ (V[:, keep] * np.sqrt(w[keep]))          # (T, k): x(t) - mean(t) = a(t) . u, u standard
+    k = a.shape[1]
+    rng = np.random.default_rng(seed_sequence(seed))
+    total, total2 = 0.0, 0.0
+    up, down = proc.upper - proc.mean, proc.lower - proc.mean
+    for start in range(0, directions, BLOCK):
+        checkpoint()
+        u = rng.standard_normal((min(BLOCK, directions - start), k))
+        u /= np.linalg.norm(u, axis=1)[:, None]
+        proj = u @ a.T                                     # (n, T): x - mean per unit radius
+        with np.errstate(divide="ignore", invalid="ignore"):
+            radius = np.where(proj > 0, up / proj, np.where(proj < 0, down / proj, np.inf)).min(axis=1)
+        p = special.chdtrc(k, radius * radius)
+        total, total2 = total + p.sum(), total2 + (p * p).sum()
+    mean = total / directions
+    return float(mean), float(math.sqrt(max(total2 / directions - mean * mean, 0.0) / directions))
+
+
+def cycle_reliability(positions: Sweep | Model, name: str | None = None, *, limit: float | None = None,
+                      samples: int = 0, seed: int | tuple = 0, directions: int = DIRECTIONS,
+                      input: str | None = None, values: Sequence[float] | None = None, at=None,
+                      progress: Callable[[int, int, int], None] | None = None) -> CycleReliability:
+    """The share of mechanisms whose ``name`` leaves its band somewhere along the sweep (module docstring).
+
+    Parameters
+    ----------
+    positions : Sweep
+        The positions (:func:`mechtol.sweep`); a Model is swept here (``input``, ``values``, ``at``).
+    name : str, optional
+        A planar point (its path-normal error) or a scalar output; default: the problem's point.
+    limit : float, optional
+        The band |e| <= limit of the deviation (declared unit); None: the scalar output's own
+        ``lsl``/``usl``.
+    samples : int
+        Monte Carlo samples through the nonlinear equations (0: none), seeded ``seed``.
+    directions : int
+        Directions of the first-order answer's directional simulation (seeded from ``seed``).
+    progress : callable, optional
+        ``progress(done, total, failed)`` over the Monte Carlo's sample-positions.
+    """
+    for what, v, least in (("samples", samples, 0), ("directions", directions, 1)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
+            raise ArgumentError(f"{what} must be an integer >= {least}, got {v!r}")
+    sw = sweep_of(positions, input, values, at=at)
+    proc = process(sw, name, limit=limit)
+    var, dvar, cov = proc.moments
+    sigma = np.sqrt(np.maximum(var, 0.0))
+    pointwise = outside(proc.mean, sigma, proc.lower, proc.upper)
+    rate = crossing_rate(proc, var, dvar, cov)
+    crossings = _integral(rate, proc.values)
+    start = 0.0 if proc.closed else float(pointwise[0])
+    upcrossing = float(1.0 - (1.0 - start) * math.exp(-crossings))
+    bound = min(1.0, (float(pointwise.min()) if proc.closed else float(pointwise[0])) + crossings)
+    worst = int(np.argmax(pointwise))
+    normal, normal_se = _first_order(proc, directions, (*_entropy(seed), 1))
+    result = CycleReliability(proc.name, proc.input, proc.values, proc.lower, proc.upper, proc.deviation,
+                              proc.closed, pointwise, proc.mean, sigma, rate, normal, normal_se, directions, upcrossing,
+                              bound,
+                              float(pointwise[worst]), float(proc.values[worst]))
+    if samples:
+        result = replace(result, samples=samples, seed=seed, **_monte_carlo(sw, proc, samples, seed, progress))
+    return replace(result, notes=_notes(result))
+
+
+def _entropy(seed) -> tuple:
+    return tuple(seed) if isinstance(seed, (tuple, list)) else (int(seed),)
+
+
+def _notes(r: CycleReliability) -> tuple:
+    """Where two methods disagree beyond their stated approximations."""
+    notes = []
+    if r.monte_carlo is not None:
+        se_mc = math.sqrt(max(r.monte_carlo * (1 - r.monte_carlo), 1.0 / r.samples) / r.samples)
+        se = math.hypot(se_mc, r.normal_standard_error)
+        z = abs(r.monte_carlo - r.normal) / se
+        if z > DISAGREE:
+            notes.append(f"Monte Carlo through the nonlinear equations ({r.monte_carlo:.4g}) and the first-order "
+                         f"answer ({r.normal:.4g}) differ by {z:.1f} standard errors: at this limit the error is "
+                         "not linear in the tolerances")
+        if (r.monte_carlo - r.upcrossing_bound) / se_mc > DISAGREE:
+            notes.append(f"Monte Carlo ({r.monte_carlo:.4g}) lies {(r.monte_carlo - r.upcrossing_bound) / se_mc:.1f} "
+                         f"standard errors above the first-order upper bound {r.upcrossing_bound:.4g}: the nonlinear "
+                         "tails are heavier than the linear model's")
+        failed = sum(v for k, v in r.rejects.items() if k != "limit")
+        if failed:
+            notes.append(f"{failed} of {r.samples} samples did not assemble somewhere in the cycle "
+                         f"({', '.join(f'{k} {v}' for k, v in r.rejects.items() if k != 'limit' and v)}): "
+                         "counted as rejects")
+    if r.upcrossing < r.pointwise_max:
+        notes.append(f"the upcrossing approximation ({r.upcrossing:.4g}) is below the worst single position's "
+                     f"probability ({r.pointwise_max:.4g}), which the cycle probability can never be: the failing "
+                     "samples stay outside over long stretches and cross seldom"
+                     + (" (a closed cycle has no initial term)" if r.closed else ""))
+    elif r.normal > 0 and abs(r.upcrossing / r.normal - 1) > 0.2:
+        notes.append(f"the upcrossing approximation is {r.upcrossing / r.normal:.2f} times the first-order answer"
+                     + (": the crossings of the two limits come in pairs (a sample that crosses one crosses the "
+                        "other)" if r.upcrossing > r.normal else ""))
+    return tuple(notes)
+
+
+def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress) -> dict:
+    """Common samples solved at every position of the sweep, then between positions where needed."""
+    model = sw.model
+    c = model.compiled
+    n = len(sw)
+    distinct = n - 1 if proc.closed else n       # a closed cycle's last position is its first
+    comps = [c.index("outputs", o) for o in proc.components]
+    refs = [Reference.of(sw.solution(k)) for k in range(n)]
+    nominal = sw.y[:, comps] / c.y_scale[comps]
+
+    def margin(y, j, nominal_y):
+        """The distance inside the band at fine position j of solved outputs y (declared, per column)."""
+        x = y - nominal_y[:, None] if proc.deviation else y
+        x = proc.normal[j] @ x if proc.normal is not None else x[0]
+        return np.minimum(proc.upper - x, x - proc.lower)
+
+    X = sample(model, samples, seed)
+    kind = np.zeros(samples, dtype=np.int8)                  # the first failed solve's status (0: none)
+    grid = np.empty((samples, n))
+    done, total, failed = 0, samples * n, 0
+    for b in range(0, samples, BLOCK):
+        cols = slice(b, min(b + BLOCK, samples))
+        for g in range(0, n, STACK):
+            checkpoint()
+            ks = range(g, min(g + STACK, n))
+            for k, res in zip(ks, solve_stacked(c, [(refs[k], X[:, cols]) for k in ks])):
+                y = res.y[comps] / c.y_scale[comps][:, None]
+                grid[cols, k] = np.where(res.status == OK, margin(y, 2 * k, nominal[k]), -np.inf)
+                first = (kind[cols] == 0) & (res.status != OK)
+                kind[cols] = np.where(first, res.status, kind[cols])
+                done += res.status.size
+                failed += int(np.count_nonzero(res.status != OK))
+            if progress is not None:
+                progress(done, total, failed)
+    lowest = grid[:, :distinct].min(axis=1)
+    lowest = np.minimum(lowest, grid.min(axis=1))
+    out = (lowest < 0) | (kind != 0)
+    # between grid positions: where a sample's curvature allows its margin to fall below 0
+    k = np.argmin(grid[:, :distinct], axis=1)
+    left, right = _neighbours(k, distinct, proc.closed)
+    rows = np.arange(samples)
+    with np.errstate(invalid="ignore"):                    # a failed neighbour (-inf): such a sample is out
+        curvature = np.abs(grid[rows, left] - 2 * grid[rows, k] + grid[rows, right])
+    candidates = np.flatnonzero(~out & (lowest <= REFINE_SAFETY * curvature / 8))
+    added = 0
+    if candidates.size:
+        held, params = _held(sw)
+        mids = sweep(model, sw.input, proc.values[1::2], at=held, parameters=params)
+        mid_nominal = mids.y[:, comps] / c.y_scale[comps]
+        kc = k[candidates]
+        need = {}
+        for i, kk in zip(candidates, kc):
+            for j in _midpoints(int(kk), distinct, proc.closed, n):
+                need.setdefault(j, []).append(i)
+        js = sorted(need)
+        fails = np.zeros(samples, dtype=bool)
+        for g in range(0, len(js), STACK):
+            checkpoint()
+            part = js[g:g + STACK]
+            results = solve_stacked(c, [(Reference.of(mids.solution(j)), X[:, need[j]]) for j in part])
+            for j, res in zip(part, results):
+                y = res.y[comps] / c.y_scale[comps][:, None]
+                m = np.where(res.status == OK, margin(y, 2 * j + 1, mid_nominal[j]), -np.inf)
+                idx = np.array(need[j])
+                fails[idx] |= m < 0
+                newly = (kind[idx] == 0) & (res.status != OK)
+                kind[idx] = np.where(newly, res.status, kind[idx])
+        added = int(np.count_nonzero(fails & ~out))
+        out |= fails
+    rejects = {"limit": int(np.count_nonzero(out & (kind == 0)))}
+    rejects.update({STATUS[s]: int(np.count_nonzero(kind == s)) for s in range(1, len(STATUS))})
+    p, lo, hi = wilson(int(np.count_nonzero(out)), samples)
+    below = np.minimum.accumulate(grid, axis=1) < 0
+    return {"monte_carlo": p, "monte_carlo_ci": (lo, hi), "rejects": rejects,
+            "refinement": {"candidates": int(candidates.size), "added": added},
+            "monte_carlo_pointwise": np.mean(grid < 0, axis=0),
+            "monte_carlo_first_passage": np.mean(below, axis=0)}
+
+
+def _neighbours(k, distinct, closed):
+    """The grid neighbours of positions k (cyclic on a closed cycle; at an open end, the next two)."""
+    if closed:
+        return (k - 1) % distinct, (k + 1) % distinct
+    left = np.where(k == 0, 2, k - 1)
+    right = np.where(k == distinct - 1, distinct - 3, k + 1)
+    return np.clip(left, 0, distinct - 1), np.clip(right, 0, distinct - 1)
+
+
+def _midpoints(k: int, distinct: int, closed: bool, n: int) -> list[int]:
+    """The midpoints (indices into the sweep's n - 1 intervals) on either side of position k."""
+    if closed:
+        return [(k - 1) % distinct, k % distinct]
+    return [j for j in (k - 1, k) if 0 <= j < n - 1]
