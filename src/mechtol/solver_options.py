@@ -21,10 +21,23 @@ IPOPT (``casadi.nlpsol``), silent and with its status checked by every caller:
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from .errors import interrupts_kept
 
 __all__ = ["QUIET", "NEWTON", "CORRECTOR", "BATCH_NEWTON", "IPOPT_SILENT", "WORST_CASE", "FORM", "ALLOCATION",
-           "DESIGN", "ipopt"]
+           "DESIGN", "ipopt", "cache_dir"]
+
+
+def cache_dir() -> Path:
+    """Where what is computed once is kept, the compiled batch solvers (:mod:`mechtol.solver.batch`) and
+    the fits of measurements (:mod:`mechtol.model.fits`): $MECHTOL_CACHE_DIR, else $XDG_CACHE_HOME/mechtol,
+    else ~/.cache/mechtol. Anything in it may be deleted: it is computed again when next needed."""
+    if os.environ.get("MECHTOL_CACHE_DIR"):
+        return Path(os.environ["MECHTOL_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mechtol"
 
 #: a NaN or an infinity met during a solve is mechtol's to report (it checks every result): CasADi
 #: prints nothing of its own

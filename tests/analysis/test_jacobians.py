@@ -13,8 +13,9 @@ CASES = sorted(p.name for p in PROBLEMS.glob("*.toml"))
 def central_difference(model, sol, name):
     """dy/dX_name by re-solving the nonlinear system at X -+ h and X -+ h/2 (declared units),
     Richardson-extrapolated: (4 D(h/2) - D(h)) / 3, truncation error O(h^4)."""
-    # a joint clearance's components (J.x, J.y) are columns of X with nominal 0
-    nominal = model.parameters[name].nominal if name in model.parameters else 0.0
+    # a joint clearance's components (J.x, J.y) are columns of X with nominal 0; the analyses sit at
+    # the means (a shifted or measured parameter's mean is not its nominal)
+    nominal = model.parameters[name].mean if name in model.parameters else 0.0
     guess = dict(sol.unknowns)
 
     def difference(h):

@@ -6,14 +6,16 @@ t_min <= t_j <= t_max, subject to every specification
 (:class:`~mechtol.model.model.Spec`) at every position it applies to:
 
 - worst case:   sum_j |S_ij| t_j + (fixed)                      <= T
-- statistical:  n sqrt(sum_j (S_ij t_j / k_j)^2 + (fixed))      <= T
-- normal:       n sqrt(sum_j (u^T S_:j t_j / k_j)^2 + (fixed))  <= T
+- statistical:  n sqrt(v^T R v + 2 v^T c + (fixed)) <= T,   v_j = S_ij t_j / k_j
+- normal:       the same with u^T S_:j for S_ij
 - cycle:        P(t0) + integral of Rice's entry rate             <= p
 
 
 with S the DLM sensitivities, u the unit normal of a point's path, k_j the
-tol/sigma ratio of the process, and (fixed) what the toleranced parameters that
-are not allocated contribute. A spec ``over`` an input holds at every position
+tol/sigma ratio of the process, R the allocated parameters' correlation (the identity
+unless they are correlated: measurements of one fixture, say), c their correlation with
+the others' contributions, and (fixed) what the toleranced parameters that are not
+allocated contribute. A spec ``over`` an input holds at every position
 of its sweep: all constraints at once. A ``cycle`` spec bounds the share of mechanisms whose
 error leaves |e| <= limit anywhere in the sweep by ``probability``: its smooth first-order upper
 bound (:mod:`mechtol.analysis.cycle`: the share outside at one position plus the expected entries
@@ -287,15 +289,23 @@ class _NLP:
             if kind == "cycle":
                 g.append(cycle_constraint(positions, levels, t, params))
                 continue
-            G = casadi.SX.sym("G", positions, n)        # |g| for worst case, (g/k)^2 for the others
+            G = casadi.SX.sym("G", positions, n)        # |g| for worst case, (g/k)^2 or, correlated, g/k
             F = casadi.SX.sym("F", positions)
             T = casadi.SX.sym("T")
-            params += [casadi.vec(G), F, T]
+            if kind == "worst_case":
+                params += [casadi.vec(G), F, T]
+                g += [(casadi.dot(G[p, :].T, t) + F[p]) / T - 1 for p in range(positions)]
+                continue
+            if not levels:                              # independent parameters: sum_j (g_j/k_j)^2 t_j^2
+                params += [casadi.vec(G), F, T]
+                g += [(casadi.dot(G[p, :].T, t * t) + F[p]) / T - 1 for p in range(positions)]
+                continue
+            R, X = casadi.SX.sym("R", n, n), casadi.SX.sym("X", positions, n)   # correlation, cross terms
+            params += [casadi.vec(G), F, T, casadi.vec(R), casadi.vec(X)]
             for p in range(positions):
-                if kind == "worst_case":
-                    g.append((casadi.dot(G[p, :].T, t) + F[p]) / T - 1)
-                else:
-                    g.append((casadi.dot(G[p, :].T, t * t) + F[p]) / T - 1)
+                u = G[p, :].T * t                       # g_j sigma_j
+                var = casadi.dot(u, casadi.mtimes(R, u)) + 2 * casadi.dot(u, X[p, :].T) + F[p]
+                g.append(var / T - 1)
         nlp = {"x": z, "f": f, "g": casadi.vertcat(*g), "p": casadi.vertcat(*params)}
         self.solver = casadi.nlpsol("allocation", "ipopt", nlp, solver_options.ALLOCATION)
         self.tmax = tmax
@@ -312,10 +322,12 @@ class _NLP:
                       cy.mean, cy.dmean, cy.weights, e0, [v for v, _ in cy.levels], [T]]
                 continue
             if r.spec.kind == "worst_case":
-                G, F = np.abs(r.g), r.fixed
+                p += [np.abs(r.g).ravel(order="F"), r.fixed, [T]]
+            elif r.R is None:
+                p += [((r.g / ratios) ** 2).ravel(order="F"), r.fixed, [T**2 / r.spec.sigma_level**2]]
             else:
-                G, F, T = (r.g / ratios) ** 2, r.fixed, T**2 / r.spec.sigma_level**2
-            p += [G.ravel(order="F"), F, [T]]
+                p += [(r.g / ratios).ravel(order="F"), r.fixed, [T**2 / r.spec.sigma_level**2],
+                      r.R.ravel(order="F"), r.cross.ravel(order="F")]
         sol, status = solver_options.ipopt(self.solver, x0=start / self.tmax, p=np.concatenate(p), lbx=lo / self.tmax,
                                            ubx=hi / self.tmax, ubg=0)
         return np.array(sol["x"], dtype=float).ravel() * self.tmax, status
@@ -379,7 +391,7 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
                     r.spec.kind == "worst_case" and r.fixed[k] >= r.spec.limit) or (
                     r.spec.kind != "worst_case" and r.spec.sigma_level * math.sqrt(r.fixed[k]) >= r.spec.limit)
                    else ""))
-    shapes = tuple((r.spec.kind, len(r.values)) if r.cycle is None else
+    shapes = tuple((r.spec.kind, len(r.values), *(("correlated",) if r.R is not None else ())) if r.cycle is None else
                    ("cycle", len(r.cycle.weights), *(sign for _, sign in r.cycle.levels)) for r in rows)
     nlp = model.compiled.memo(("allocation", names, shapes), lambda: _NLP(model, names, shapes))
     # the declared tolerances in the allocated quantity (t = ratio x sigma)

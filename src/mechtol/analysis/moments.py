@@ -14,9 +14,10 @@ exact. For E[d] = 0 and Cov(d) = Sigma:
 
 - normal inputs (correlated or not): the middle term vanishes and
   Var(d^T H d) = 2 tr((H Sigma)^2);
-- independent inputs of any symmetric distribution: the middle term vanishes and
+- independent inputs of any distribution: the middle term is sum_j g_j H_jj m3_j (0 for the
+  symmetric ones; a skewed fit to measurements has m3_j = skewness sigma^3) and
   Var(d^T H d) = sum_j H_jj^2 (m4_j - sigma_j^4) + 2 sum_{j != k} H_jk^2 sigma_j^2 sigma_k^2,
-  with m4_j each distribution's fourth central moment.
+  with m3_j, m4_j each distribution's third and fourth central moments.
 
 Correlated non-normal inputs need moments of the copula that this first
 correction does not carry, and are refused.
@@ -41,7 +42,7 @@ import numpy as np
 
 from ..errors import MechtolError
 from ..model import clearances
-from ..model.distributions import fourth_moment
+from ..model.distributions import central_moments
 from ..model.model import Model
 from ..solver.assembly import Solution, solution_of
 
@@ -116,14 +117,13 @@ def second_order(solution: Solution | Model, at: Mapping[str, float] | None = No
     Sigma = c.parameter_covariance
     params = list(model.parameters.values())
     varied = c.varied
-    normal = all(params[k].distribution == "normal" for k in varied)
+    normal = all(params[k].distribution == "normal" for k in varied)      # a fitted normal too
     correlated = bool(np.any(c.correlation[np.ix_(varied, varied)] != np.eye(len(varied))))
     if correlated and not normal:
         raise MechtolError("second-order moments with correlated parameters need them all normal")
     sig = c.sigma
-    m4 = np.array([fourth_moment(p.distribution, s, p.tol * c.x_scale[k],
-                                 None if p.parent is None else p.parent * c.x_scale[k]) if p.toleranced else 0.0
-                   for k, (p, s) in enumerate(zip(params, sig))])
+    m3, m4 = (np.array(m) for m in zip(*[central_moments(p, c.x_scale[k]) if p.toleranced else (0.0, 0.0)
+                                         for k, p in enumerate(params)])) if params else (np.zeros(0), np.zeros(0))
     shift, var, var1 = [], [], []
     for i in range(len(y)):
         Hi = H[i]
@@ -136,7 +136,9 @@ def second_order(solution: Solution | Model, at: Mapping[str, float] | None = No
             off = Hi**2 * np.outer(sig**2, sig**2)
             np.fill_diagonal(off, 0.0)
             quad = float(np.sum(diag**2 * (m4 - sig**4)) + 2.0 * np.sum(off))
-        var1.append(first)
+            # a skewed parameter: the linear and the quadratic term covary, Cov(g_j x_j, H_jj x_j^2 / 2) x 2
+            first = first + float(np.sum(g[i] * diag * m3))
+        var1.append(float(g[i] @ Sigma @ g[i]))
         var.append(first + 0.25 * quad)
     ys = c.y_scale
     shift = np.array(shift) / ys

@@ -39,6 +39,11 @@ class _Linearised:
     fixed: np.ndarray           # (rows,): worst case sum or variance of the others
     stride: int = 1             # rows per position (a spatial point's normal spec: its directions)
     cycle: _Cycle | None = None  # a cycle spec's process
+    #: statistical and normal specs with correlated parameters (else None): the allocated parameters'
+    #: correlation (n, n) and, per row, their correlation with the others' contributions,
+    #: cross = R_ao (g_o sigma_o) (rows, n)
+    R: np.ndarray | None = None
+    cross: np.ndarray | None = None
 
     def achieved(self, t, ratios):
         """The spec quantity at each position for tolerances t (a cycle spec: its one probability)."""
@@ -46,7 +51,11 @@ class _Linearised:
             return np.array([self.cycle.probability(self.g, t / ratios)])
         if self.spec.kind == "worst_case":
             return np.abs(self.g) @ t + self.fixed
-        return self.spec.sigma_level * np.sqrt((self.g / ratios) ** 2 @ t**2 + self.fixed)
+        if self.R is None:                      # independent: sum_j (g_j t_j / k_j)^2
+            return self.spec.sigma_level * np.sqrt((self.g / ratios) ** 2 @ t**2 + self.fixed)
+        u = self.g / ratios * t                 # each allocated parameter's g_j sigma_j
+        var = np.einsum("pi,ij,pj->p", u, self.R, u) + 2 * np.sum(u * self.cross, axis=1) + self.fixed
+        return self.spec.sigma_level * np.sqrt(np.maximum(var, 0.0))
 
 
 @dataclass(frozen=True)
@@ -174,7 +183,12 @@ def linearise(model, spec, names) -> _Linearised:
         sens_list, values = [sensitivity(solve(model))], np.array([np.nan])
     idx = [c.parameter_names.index(n) for n in names]
     others = [k for k in range(len(c.parameter_names)) if c.toleranced[k] and c.parameter_names[k] not in names]
-    g, fixed, at = [], [], []
+    C = sens_list[0].parameter_covariance
+    sd = np.sqrt(np.diag(C))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        R = np.where(np.outer(sd, sd) > 0, C / np.outer(sd, sd), 0.0)
+    np.fill_diagonal(R, 1.0)
+    g, fixed, at, cross = [], [], [], []
     for s, value in zip(sens_list, values):
         if spec.kind == "normal":     # one row per direction the spec holds along (a spatial point: several)
             comps, U = path_normal_of(model, spec, s, plane=True)
@@ -186,10 +200,16 @@ def linearise(model, spec, names) -> _Linearised:
             g.append(row[idx] + gains)
             if spec.kind == "worst_case":
                 fixed.append(float(np.abs(row[others]) @ s.tol[others]) + extra)
-            else:
-                fixed.append(float((row[others] ** 2) @ (s.sigma[others] ** 2)) + extra)
+            else:       # the others' variance with their correlations, and theirs with the allocated
+                ro = row[others]
+                fixed.append(float(ro @ s.parameter_covariance[np.ix_(others, others)] @ ro) + extra)
+                cross.append(R[np.ix_(idx, others)] @ (ro * sd[others]))
             at.append(value)
-    return _Linearised(spec, np.array(at), np.array(g), np.array(fixed), len(at) // len(values))
+    correlated = np.any(R[np.ix_(idx, idx)] != np.eye(len(idx))) or np.any(np.array(cross))
+    if spec.kind == "worst_case" or not correlated:
+        return _Linearised(spec, np.array(at), np.array(g), np.array(fixed), len(at) // len(values))
+    return _Linearised(spec, np.array(at), np.array(g), np.array(fixed), len(at) // len(values), None,
+                       R[np.ix_(idx, idx)], np.array(cross).reshape(len(at), len(idx)))
 
 
 def _joints(c, row, names, worst: bool) -> tuple[np.ndarray, float]:

@@ -18,13 +18,13 @@ import warnings
 
 from .._version import __version__
 from ..errors import MechtolError, ProblemError, SolveError, interrupted, interrupts_kept
-from . import allocate, analyze, design, imports, loops, report, reproduce, sensitivity, solve, sweep
+from . import allocate, analyze, design, fit, imports, loops, report, reproduce, sensitivity, solve, sweep
 
 __all__ = ["main"]
 
 _LOG = logging.getLogger("mechtol.cli")
 
-COMMANDS = (solve, sensitivity, analyze, sweep, allocate, design, report, reproduce, loops, imports)
+COMMANDS = (solve, sensitivity, analyze, sweep, allocate, design, report, reproduce, loops, imports, fit)
 
 
 def _parser() -> argparse.ArgumentParser:

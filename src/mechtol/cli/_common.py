@@ -11,6 +11,8 @@ import time
 from ..analysis.montecarlo import BLOCK, monte_carlo
 from ..errors import ArgumentError, ProblemError, ResourceError
 from ..model.problem import load
+from ..present.records import fits_record
+from ..present.render import fits_text
 from ..solver.sampling import DESIGNS
 
 AT_HELP = ("set an input, in its declared unit (repeatable): --at theta6=120 means 120 degrees "
@@ -91,11 +93,13 @@ def print_json(data) -> None:
 
 def emit(args, model, record, render) -> int:
     """Print ``record`` as the one JSON object (--json) or as its text, ``render(model, record)``
-    (one of :mod:`mechtol.present.render`'s)."""
+    (one of :mod:`mechtol.present.render`'s). A problem with parameters fitted to measurements says
+    which fits it used, in ``"fits"`` and above the text."""
+    fitted = fits_record(model) if model is not None else {}
     if args.json:
-        print_json(record)
+        print_json({**record, "fits": fitted} if fitted else record)
     else:
-        print(render(model, record))
+        print(("\n".join(fits_text(fitted)) + "\n\n" if fitted else "") + render(model, record))
     return 0
 
 

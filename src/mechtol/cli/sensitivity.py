@@ -24,5 +24,5 @@ def run(args) -> int:
     model, at = load_problem(args)
     sol = solve(model, at)
     sens = sensitivity(sol)
-    record = {**solution_record(sol), **sensitivity_record(sens)}
+    record = {**solution_record(sol), **sensitivity_record(sens, model.offset_of)}
     return emit(args, model, record, sensitivity_text)

@@ -38,7 +38,7 @@ import numpy as np
 
 from .. import solver_options
 from ..errors import ProblemError, checked_number, did_you_mean, located
-from . import clearances
+from . import clearances, processes
 from .declarations import unit_scale
 from .rates import Rates, input_rates, rate_scale
 from .expression import parse, parse_equation, parse_vector_term
@@ -86,6 +86,7 @@ class CompiledModel:
         angles: list = []        # expressions used as angles: to catch degrees written without unit
         base = {item.name: vec[k] for vec, items in ((self.X, params), (self.q, inputs), (self.U, unknowns))
                 for k, item in enumerate(items)}
+        processes.effective(model, base)        # a dimension a shared process offset moves: its own + the offsets
         lookup = _Scope(base, model.derived_exprs, on_angle=angles.append, parameters=tuple(model.parameters))
         for name in model.derived_exprs:  # every derived expression is checked, used or not
             lookup(name)

@@ -46,7 +46,9 @@ class Parameter:
     ``tol`` is the symmetric tolerance (+-tol about the mean) and ``sigma`` the
     standard deviation of the distribution; both are 0 for an exact parameter.
     ``shift`` moves the mean from the nominal value (an asymmetric tolerance is a
-    shifted mean); ``parent`` is the sigma of the normal a truncated normal is cut from.
+    shifted mean); ``parent`` is the sigma of the normal a truncated normal is cut from; ``fit``
+    the :class:`~mechtol.model.fits.Fit` of measurements the distribution comes from (its
+    ``distribution`` is then the fitted family's name).
     """
 
     name: str
@@ -57,6 +59,7 @@ class Parameter:
     unit: str | None = None
     shift: float = 0.0
     parent: float | None = None
+    fit: object = None
 
     @property
     def toleranced(self) -> bool:

@@ -41,11 +41,12 @@ import casadi
 import numpy as np
 from scipy import special
 
-from ..errors import ArgumentError, ProblemError, checked_number, did_you_mean
+from ..errors import ArgumentError, ProblemError, checked_number, did_you_mean, located
 from . import clearances
 
 __all__ = ["DISTRIBUTIONS", "Spread", "resolve", "process_ratio", "truncated_sigma", "fourth_moment",
-           "to_parameter", "to_parameter_sx", "to_parameters", "standard_map", "wilson"]
+           "to_parameter", "to_parameter_sx", "to_parameters", "standard_map", "wilson", "checked_correlation",
+           "central_moments"]
 
 #: distribution -> ratio tol/sigma. For "normal" it is the default (a 3-sigma
 #: process) and any ratio >= 1 may be given; for the bounded distributions the
@@ -147,7 +148,17 @@ def process_ratio(parameter, ratio: float | None = None) -> float:
     else the parameter's own tol/sigma, else its distribution's (:data:`DISTRIBUTIONS`)."""
     if ratio:
         return ratio
-    return parameter.tol / parameter.sigma if parameter.toleranced else DISTRIBUTIONS[parameter.distribution]
+    return parameter.tol / parameter.sigma if parameter.toleranced else DISTRIBUTIONS.get(parameter.distribution, 3.0)
+
+
+def central_moments(parameter, scale: float = 1.0) -> tuple[float, float]:
+    """E[(X - mu)^3] and E[(X - mu)^4] of a toleranced parameter, X in units ``scale`` times its own
+    (0 and 3 sigma^4 for a normal; the symmetric distributions' third is 0; a fit's from its shape)."""
+    p = parameter
+    if p.fit is not None:
+        return p.fit.third_moment * scale**3, p.fit.fourth_moment * scale**4
+    return 0.0, fourth_moment(p.distribution, p.sigma * scale, p.tol * scale,
+                              None if p.parent is None else p.parent * scale)
 
 
 def _truncated_moments(a: float) -> tuple[float, float]:
@@ -252,7 +263,9 @@ def to_parameters(model, u: np.ndarray) -> np.ndarray:
     X[:] = c.nominal[:, None]
     for row, k in enumerate(c.varied):
         p = params[k]
-        X[k] = to_parameter(p.distribution, p.mean, p.sigma, p.tol, p.parent, z[row]) * c.x_scale[k]
+        x = (p.fit.quantile(z[row]) if p.fit is not None else
+             to_parameter(p.distribution, p.mean, p.sigma, p.tol, p.parent, z[row]))
+        X[k] = x * c.x_scale[k]
     if c.blocks:
         clearances.draw(c.blocks, X, u[nv:])
     return X
@@ -272,7 +285,9 @@ def standard_map(model):
     X = [casadi.SX(float(v)) for v in c.nominal]
     for row, k in enumerate(varied):
         p, s = params[k], c.x_scale[k]
-        X[k] = s * to_parameter_sx(p.distribution, p.mean, p.sigma, p.tol, p.parent, z[row])
+        with located("parameters", p.name):
+            X[k] = s * (p.fit.quantile_sx(z[row]) if p.fit is not None else
+                        to_parameter_sx(p.distribution, p.mean, p.sigma, p.tol, p.parent, z[row]))
     return u, casadi.vertcat(*X), varied
 
 
@@ -291,3 +306,32 @@ def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float, floa
     center = (2 * n * p + z**2) / denom
     delta = z / denom * math.sqrt(4 * n * p * (1 - p) + z**2)
     return p, float(0.0 if k == 0 else center - delta), float(1.0 if k == n else center + delta)
+
+
+def checked_correlation(parameters, correlations, a: str, b: str, rho) -> float:
+    """rho for the pair (a, b) of toleranced ``parameters`` beside the ``correlations`` declared already:
+    a ProblemError (located at [correlation] "a, b") where the pair or the matrix it makes is not valid."""
+    key = f"{a}, {b}"
+    with located("correlation", key):
+        for n in (a, b):
+            if n not in parameters:
+                raise ProblemError(f"'{n}' is not a declared parameter",
+                                   hint=did_you_mean(str(n), parameters))
+            if not parameters[n].toleranced:
+                raise ProblemError(f"'{n}' is exact: only toleranced parameters can be correlated")
+        if a == b:
+            raise ProblemError("a parameter cannot be correlated with itself")
+        rho = checked_number(rho, "the correlation coefficient")
+        if not -1.0 < rho < 1.0:
+            raise ProblemError(f"a correlation coefficient lies strictly between -1 and 1, got {rho:g}")
+        if (a, b) in correlations or (b, a) in correlations:
+            raise ProblemError("this pair is correlated twice")
+        trial = {**correlations, (a, b): rho}
+        names = list(dict.fromkeys(n for pair in trial for n in pair))
+        R = np.eye(len(names))
+        for (x, y), r in trial.items():
+            R[names.index(x), names.index(y)] = R[names.index(y), names.index(x)] = r
+        if np.min(np.linalg.eigvalsh(R)) <= 1e-12:
+            raise ProblemError(f"with the pair ({a}, {b}, {rho:g}) the correlation matrix is no longer "
+                               "positive definite: these correlations cannot hold together")
+    return rho

@@ -38,18 +38,20 @@ A slider-crank: crank r2 at angle theta2 (input), coupler r3, slider at x.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import logging
 import re
 from collections.abc import Mapping, Sequence
 
-import numpy as np
 
 from ..errors import MechtolError, ProblemError, checked_number, did_you_mean, located
 from .compiled import CompiledModel
 from .declarations import (CLEARANCE_MODELS, COST_MODELS, FEATURE_KINDS, SPEC_KINDS, Clearance,
                            Cost, Equation, Feature, Input, Loop, Output, Parameter, Spec, Unknown, unit_scale)
-from .distributions import process_ratio, resolve
+from .distributions import checked_correlation, process_ratio, resolve
 from .expression import check_name
+from .fits import fitted_parameter
+from .processes import declare as declare_process
 from .rates import rate_output, rate_scale
 from .spatial import rotation_factors
 
@@ -89,6 +91,10 @@ class Model:
         self.specs: dict[str, Spec] = {}
         #: (a, b) -> correlation coefficient of two toleranced parameters
         self.correlations: dict[tuple[str, str], float] = {}
+        #: shared process offsets (:mod:`mechtol.model.processes`), and each offset parameter's
+        #: (offset, level, dimension or None)
+        self.processes: dict = {}
+        self.offset_of: dict[str, tuple] = {}
         self.parameters: dict[str, Parameter] = {}
         self.inputs: dict[str, Input] = {}
         self.unknowns: dict[str, Unknown] = {}
@@ -122,7 +128,7 @@ class Model:
                   sigma: float | None = None, distribution: str = "normal",
                   unit: str | None = None, shift: float | None = None,
                   tol_minus: float | None = None, tol_plus: float | None = None,
-                  cp: float | None = None, cpk: float | None = None) -> Parameter:
+                  cp: float | None = None, cpk: float | None = None, fit=None) -> Parameter:
         """Declare a parameter X_j; without ``tol`` and ``sigma`` it is exact.
 
         For a normal distribution ``sigma`` defaults to tol/3 and ``tol`` to
@@ -136,41 +142,35 @@ class Model:
         tolerance (plus + minus)/2. ``cp`` gives sigma = tol/(3 Cp); ``cpk`` gives
         sigma = (tol - |shift|)/(3 Cpk), or with ``cp`` the shift tol (1 - Cpk/Cp) (towards
         the upper limit; give ``shift`` for the other direction).
+
+        ``fit``, a :class:`~mechtol.model.fits.Fit` of measurements, gives the distribution instead:
+        its mean (a shift from ``nominal``), sigma and shape; ``tol`` defaults to 3 sigma of it.
         """
         self._declare("parameters", name)
+        if fit is not None:
+            others = (any(v is not None for v in (sigma, shift, tol_minus, tol_plus, cp, cpk))
+                      or distribution != "normal")
+            self.parameters[name] = fitted_parameter(name, nominal, fit, tol=tol, unit=unit, others=others)
+            return self.parameters[name]
         p = _parameter(name, nominal, distribution, unit, tol=tol, sigma=sigma, shift=shift, tol_minus=tol_minus,
                        tol_plus=tol_plus, cp=cp, cpk=cpk)
         self.parameters[name] = p
         return p
+
+    def process(self, name: str, *, sigma: float | None = None, levels: Mapping[str, float] | None = None,
+                unit: str | None = None, applies: Mapping[str, float] | None = None):
+        """Declare a shared process offset (:mod:`mechtol.model.processes`): its sigma, or its sigma
+        ``levels`` (lot, wafer, die, within), and the dimensions it ``applies`` to with their coefficients."""
+        self.processes[name] = declare_process(self, name, sigma=sigma, levels=levels, unit=unit, applies=applies)
+        self._compiled = None
+        return self.processes[name]
 
     def correlate(self, a: str, b: str, rho: float) -> None:
         """Correlate two toleranced parameters (coefficient rho, -1 < rho < 1).
 
         The correlation matrix must stay positive definite: the pair that breaks it is named.
         """
-        key = f"{a}, {b}"
-        with located("correlation", key):
-            for n in (a, b):
-                if n not in self.parameters:
-                    raise ProblemError(f"'{n}' is not a declared parameter",
-                                       hint=did_you_mean(str(n), self.parameters))
-                if not self.parameters[n].toleranced:
-                    raise ProblemError(f"'{n}' is exact: only toleranced parameters can be correlated")
-            if a == b:
-                raise ProblemError("a parameter cannot be correlated with itself")
-            rho = checked_number(rho, "the correlation coefficient")
-            if not -1.0 < rho < 1.0:
-                raise ProblemError(f"a correlation coefficient lies strictly between -1 and 1, got {rho:g}")
-            if (a, b) in self.correlations or (b, a) in self.correlations:
-                raise ProblemError("this pair is correlated twice")
-            trial = {**self.correlations, (a, b): rho}
-            names = list(dict.fromkeys(n for pair in trial for n in pair))
-            R = np.eye(len(names))
-            for (x, y), r in trial.items():
-                R[names.index(x), names.index(y)] = R[names.index(y), names.index(x)] = r
-            if np.min(np.linalg.eigvalsh(R)) <= 1e-12:
-                raise ProblemError(f"with the pair ({a}, {b}, {rho:g}) the correlation matrix is no longer "
-                                   "positive definite: these correlations cannot hold together")
+        rho = checked_correlation(self.parameters, self.correlations, a, b, rho)
         self.correlations[(a, b)] = rho
         self._compiled = None
 
@@ -469,6 +469,11 @@ class Model:
             cost = self.costs.get(p.name)
             ratio = process_ratio(p, cost.ratio if cost is not None else None)
             t = checked_number(tolerances[p.name], f"the tolerance of '{p.name}'", positive=True)
+            if p.fit is not None:      # measured: the same shape, its spread scaled to the new tolerance
+                factor = t / ratio / p.sigma
+                new.parameters[p.name] = dataclasses.replace(p, tol=t, sigma=p.sigma * factor,
+                                                             fit=p.fit.scaled(factor))
+                continue
             sigma = t / ratio if p.distribution in ("normal", "truncated_normal") else None
             new.parameters[p.name] = _parameter(p.name, p.nominal, p.distribution, p.unit, tol=t, sigma=sigma,
                                                 shift=p.shift or None)

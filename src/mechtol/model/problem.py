@@ -12,7 +12,9 @@ in full in ``docs/problem-format.md``; in short::
                    "L @ rz(a) ry(b)", "[x, y, z]"), rotations = ["rz(a)", ...] (3 more)
     [equations]    name = "expr" (= 0) or "lhs = rhs"
     [outputs]      y = "expr" | { expr, unit } | { vector = ["MAG @ ANGLE", ...] }
+                   or w = { nominal, data = "measured.csv", column = "w", tol, family }  (fitted to data)
     [correlation]  pairs = [["r1", "r2", 0.3], ...]
+    [process]      overetch = { sigma | levels = { wafer, die, within }, unit, applies = { h = -2, L = 2 } }
     [allocation]   r1 = { cost = "reciprocal", a, b, t_min, t_max }  (tolerance allocation)
     [specs]        name = { type = "worst_case" | "statistical" | "normal" | "cycle", output | point, limit, ... }
     [clearances]   J = { pin = "d_pin", hole = "d_hole" (or radial = c), model = "random" | "free" | "force",
@@ -34,7 +36,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from ..errors import ProblemError, checked_number, did_you_mean, located
-from . import joints
+from . import fits, joints
 from .declarations import DesignSpec
 from .model import Model
 
@@ -53,6 +55,7 @@ TABLES = {
     "allocation": None,
     "specs": None,
     "correlation": ("pairs",),
+    "process": None,
     "clearances": None,
     "features": None,
     "model_form": None,
@@ -64,7 +67,8 @@ TABLES = {
 JOINT_TABLES = ("joints", "links")
 _ENTRY_KEYS = {
     "parameters": ("nominal", "tol", "sigma", "distribution", "unit", "shift", "tol_minus", "tol_plus",
-                   "cp", "cpk"),
+                   "cp", "cpk", "data", "column", "family"),
+    "process": ("sigma", "levels", "unit", "applies"),
     "inputs": ("value", "unit", "sweep", "speed", "speed_unit", "acceleration", "acceleration_unit"),
     "unknowns": ("guess", "unit"),
     "outputs": ("expr", "vector", "unit", "lsl", "usl", "rate", "of", "norm"),
@@ -90,11 +94,13 @@ def load(path: str | os.PathLike) -> Model:
         raise ProblemError(f"cannot read the problem file: {err.strerror}", source=str(path)) from None
     except UnicodeDecodeError as err:
         raise ProblemError(f"not UTF-8 text: {err.reason} at byte {err.start}", source=str(path)) from None
-    return loads(text, source=str(path), default_name=path.stem)
+    return loads(text, source=str(path), default_name=path.stem, base=path.parent)
 
 
-def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed") -> Model:
-    """Load a problem from TOML text; see :func:`load`."""
+def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
+          base: str | os.PathLike | None = None) -> Model:
+    """Load a problem from TOML text; see :func:`load`. ``base``: the folder the files a problem
+    names (its measurements) are relative to (default: the current one)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -105,7 +111,7 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed")
             _known_tables(data)
             drawn = joints.derivation(data)
             data = drawn.tables
-        model = _build(data, source, default_name)
+        model = _build(data, source, default_name, Path(base) if base is not None else Path.cwd())
         model.check()
         if drawn is not None:
             joints.check(model)
@@ -149,7 +155,7 @@ def _known_tables(data: Mapping):
                                hint=did_you_mean(name, (*TABLES, *JOINT_TABLES)))
 
 
-def _build(data: Mapping, source: str, default_name: str) -> Model:
+def _build(data: Mapping, source: str, default_name: str, base: Path) -> Model:
     _known_tables(data)
     for name in JOINT_TABLES:
         if name in data:
@@ -162,6 +168,7 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
     model = Model(head.get("name", default_name), length_unit=head.get("length_unit"),
                   description=head.get("description"), source=source)
 
+    measured, columns = [], {}           # parameters fitted to measurements; each file's columns, read once
     for name, value in _table(data, "parameters").items():
         if isinstance(value, str):
             raise ProblemError("a parameter is a number or a table {nominal, tol, sigma, ...}; "
@@ -169,12 +176,27 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
         e = _entry("parameters", name, value, "nominal")
         if "nominal" not in e:
             raise ProblemError("missing 'nominal'", table="parameters", key=name)
+        if "data" in e:
+            measured.append(_measured(model, name, e, base, columns))
+            continue
+        if "column" in e or "family" in e:
+            raise ProblemError("'column' and 'family' belong to a parameter fitted to measurements (data = ...)",
+                               table="parameters", key=name)
         model.parameter(name, e["nominal"], tol=e.get("tol"), sigma=e.get("sigma"),
                         distribution=e.get("distribution", "normal"), unit=e.get("unit"), shift=e.get("shift"),
                         tol_minus=e.get("tol_minus"), tol_plus=e.get("tol_plus"), cp=e.get("cp"),
                         cpk=e.get("cpk"))
         if e.get("distribution") is not None and not any(k in e for k in ("tol", "sigma", "tol_minus")):
             raise ProblemError("a distribution needs 'tol' or 'sigma'", table="parameters", key=name)
+
+    _joint_correlation(model, measured)
+
+    for name, value in _table(data, "process").items():
+        if not isinstance(value, dict):
+            raise ProblemError("a process offset is a table {sigma or levels, unit, applies}", table="process",
+                               key=name)
+        e = _entry("process", name, value, "sigma")
+        model.process(name, sigma=e.get("sigma"), levels=e.get("levels"), unit=e.get("unit"), applies=e.get("applies"))
 
     for name, value in _table(data, "inputs").items():
         e = _entry("inputs", name, value, "value")
@@ -276,6 +298,39 @@ def _build(data: Mapping, source: str, default_name: str) -> Model:
     return model
 
 
+def _measured(model, name, e, base: Path, columns: dict) -> tuple:
+    """A parameter fitted to a column of measurements (its file relative to ``base``): declared on
+    ``model``; (its file, its column's values) for the joint correlation."""
+    with located("parameters", name):
+        data, column = e["data"], e.get("column", name)
+        if not isinstance(data, str) or not isinstance(column, str):
+            raise ProblemError("data names a CSV file and column one of its columns (strings)")
+        path = (base / data).resolve()
+        if path not in columns:
+            columns[path] = fits.read_columns(path)
+        header, cells = columns[path]
+        if column not in cells:
+            raise ProblemError(f"{data} has no column '{column}' (its columns: {', '.join(header)})",
+                               hint=did_you_mean(column, header))
+        values = fits.numeric_column(cells[column], f"{data}, column {column}")
+        fitted = fits.fit_cached(values, f"{data}:{column}", family=e.get("family"))
+    model.parameter(name, e["nominal"], tol=e.get("tol"), unit=e.get("unit"), fit=fitted,
+                    **{k: e[k] for k in ("sigma", "distribution", "shift", "tol_minus", "tol_plus", "cp", "cpk")
+                       if k in e})
+    return path, name, values
+
+
+def _joint_correlation(model, measured) -> None:
+    """Parameters fitted to columns of one file carry the data's rank correlation into the copula."""
+    by_file: dict = {}
+    for path, name, values in measured:
+        by_file.setdefault(path, {})[name] = values
+    for columns in by_file.values():
+        for (a, b), rho in fits.copula_correlation(columns).items():
+            if abs(rho) > 1e-12:
+                model.correlate(a, b, rho)
+
+
 def _expression(value, table: str, key: str):
     if isinstance(value, bool) or not isinstance(value, (str, int, float)):
         raise ProblemError(f"expected an expression (a string), got {value!r}", table=table, key=key)
@@ -324,7 +379,8 @@ def _design(table: Mapping) -> DesignSpec:
 def problem_text(tables: Mapping) -> str:
     """Tables (a parsed problem) written back as a problem file, TOML in the order of
     docs/problem-format.md: what ``mechtol loops --write`` and ``mechtol import`` write."""
-    order = ("problem", "joints", "links", "parameters", "correlation", "inputs", "unknowns", "derived", "loop",
+    order = ("problem", "joints", "links", "parameters", "correlation", "process", "inputs", "unknowns", "derived",
+             "loop",
              "equations",
              "outputs", "clearances", "features", "model_form", "allocation", "specs", "design")
     lines = []

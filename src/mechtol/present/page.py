@@ -97,6 +97,10 @@ def _problem(model, result) -> str:
         rows.append([p.name, p.nominal, p.tol if p.toleranced else None, p.sigma if p.toleranced else None,
                      p.distribution if p.toleranced else "exact", p.unit or model.length_unit or ""])
     parts = [html_table(["parameter", "nominal", "tol ±", "sigma", "distribution", "unit"], rows, caption="Parameters")]
+    parts += [_p(f"{p.name} is fitted to {p.fit.source} ({p.fit.n} measurements): {p.fit.reason}; its mean "
+                 f"{p.fit.mean:.7g}, sigma {p.fit.std:.4g}, tol ± {p.tol:.4g} (3 sigma unless the file states one)"
+                 + ("; the empirical distribution has no tail beyond the data" if p.fit.family == "empirical" else "")
+                 + ".") for p in model.parameters.values() if p.fit is not None]
     if model.clearances or model.features:
         rows = [[n, cl.model, cl.pin or "-", cl.hole or "-", cl.radial] for n, cl in model.clearances.items()]
         rows += [[n, f"{f.kind} zone", f.zone, f.distribution, "-"] for n, f in model.features.items()]

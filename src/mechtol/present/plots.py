@@ -345,6 +345,29 @@ def histogram(edges, counts, *, title: str, xlabel: str, lsl=None, usl=None, cur
     return fig
 
 
+def measurements(panels, *, title: str, unit: str = ""):
+    """One panel per measured column: its histogram as a density and the fitted density over it;
+    ``panels`` a list of (name, values, x, fitted pdf, label of the fit, drawing's nominal)."""
+    cols = 2 if len(panels) > 1 else 1
+    rows = -(-len(panels) // cols)
+    fig, axes = _pyplot().subplots(rows, cols, figsize=(8, 3.2 * rows), squeeze=False)
+    for ax, (name, values, x, pdf, label, nominal) in zip(axes.ravel(), panels):
+        ax.hist(values, bins=min(20, max(6, len(values) // 5)), density=True, color="0.8", edgecolor="0.55",
+                lw=0.4, label=f"{len(values)} measured")
+        if pdf is not None:
+            ax.plot(x, pdf, color="tab:blue", lw=1.6, label=label)
+        ax.axvline(nominal, color="tab:red", ls="--", lw=1.2, label="drawing")
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel(f"{name}{f' ({unit})' if unit else ''}", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=7, loc="upper right")
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
 def loops(polylines, *, points=(), title: str = "", unit: str = "", labels=()):
     """A mechanism drawn as its vector loops: each loop's vectors end to end from the origin
     (``polylines``, (n + 1) x 2 arrays), joints as circles, and labelled ``points``."""

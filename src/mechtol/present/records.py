@@ -16,7 +16,8 @@ from ..analysis.precision import intervals, needed_for_fraction, needed_for_mean
 from ..solver.assembly import Solution
 
 __all__ = ["solution_record", "sensitivity_record", "monte_carlo_record", "comparison_record", "ellipsoid_record",
-           "band_record", "cycle_record", "allocation_record", "spec_result_record", "baseline_record", "check_record",
+           "band_record", "cycle_record", "fits_record", "fit_record", "process_shares",
+           "allocation_record", "spec_result_record", "baseline_record", "check_record",
            "rejects_record", "capability_record", "sobol_record", "design_record", "number"]
 
 
@@ -30,6 +31,21 @@ def _row(names, values):
     return {n: number(v) for n, v in zip(names, np.asarray(values).tolist())}
 
 
+def fit_record(f, tol: float | None = None) -> dict:
+    """One distribution fitted to measurements (:class:`~mechtol.model.fits.Fit`): what was chosen and why."""
+    return {"source": f.source, "family": f.family, "n": f.n,
+            "params": None if f.family == "empirical" else [number(v) for v in f.params],
+            "mean": number(f.mean), "std": number(f.std), "skewness": number(f.skewness),
+            "kurtosis": number(f.kurtosis), "aic": {k: None if v is None else number(v) for k, v in f.criteria.items()},
+            "p_value": None if f.p_value is None else number(f.p_value), "reason": f.reason,
+            **({} if tol is None else {"tol": number(tol)})}
+
+
+def fits_record(model) -> dict:
+    """``"fits"`` of every command's JSON for a problem with parameters fitted to measurements."""
+    return {p.name: fit_record(p.fit, p.tol) for p in model.parameters.values() if p.fit is not None}
+
+
 def solution_record(solution: Solution) -> dict:
     """``{"problem", "at", "unknowns", "outputs"}`` of a solved position."""
     return {
@@ -40,14 +56,17 @@ def solution_record(solution: Solution) -> dict:
     }
 
 
-def sensitivity_record(sens: Sensitivity) -> dict:
+def sensitivity_record(sens: Sensitivity, offsets: dict | None = None) -> dict:
     """Sensitivities and first-order stack-ups of every output (DLM, Section 4.3).
 
     A joint clearance or a position zone (a block) has two sensitivity columns, ``NAME.x`` and
-    ``NAME.y``, and one contribution entry, ``NAME``.
+    ``NAME.y``, and one contribution entry, ``NAME``. ``offsets``: a model's shared process offsets
+    (:attr:`Model.offset_of`, parameter -> (offset, level, dimension)); then
+    ``"contribution_by_process"`` sums the shares by offset, by level, and of the dimensions' own.
     """
     names, share = sens.sources, sens.source_contribution
-    return {
+    extra = {"contribution_by_process": process_shares(names, share, sens.output_names, offsets)} if offsets else {}
+    return {**extra,
         "sensitivity": {o: _row(sens.parameter_names, sens.S[i]) for i, o in enumerate(sens.output_names)},
         "worst_case": _row(sens.output_names, sens.worst_case),
         "rss": _row(sens.output_names, sens.rss),
@@ -59,6 +78,25 @@ def sensitivity_record(sens: Sensitivity) -> dict:
                     sens.correlation_contribution[i]) for i, o in enumerate(sens.output_names)}}
            if sens.correlated_pairs else {}),
     }
+
+
+def process_shares(names, share, outputs, offsets: dict) -> dict:
+    """{output: {"offsets": {offset: share}, "levels": {level: share}, "dimensions": {name: share}}}: each
+    source's variance share summed over the parameters of each shared process offset, of each level, and
+    the rest (the dimensions' own variation)."""
+    out = {}
+    for i, o in enumerate(outputs):
+        by = {"offsets": {}, "levels": {}, "dimensions": {}}
+        for name, v in zip(names, share[i]):
+            v = 0.0 if not math.isfinite(v) else float(v)
+            if name in offsets:
+                offset, level, _ = offsets[name]
+                by["offsets"][offset] = by["offsets"].get(offset, 0.0) + v
+                by["levels"][level] = by["levels"].get(level, 0.0) + v
+            else:
+                by["dimensions"][name] = v
+        out[o] = by
+    return out
 
 
 def _key(n: float) -> str:
@@ -98,7 +136,9 @@ def monte_carlo_record(mc) -> dict:
 
 def comparison_record(result) -> dict:
     """The ``mechtol analyze --json`` object: the foundation's keys plus every method's."""
-    record = {**solution_record(result.solution), **sensitivity_record(result.sensitivity)}
+    record = {**solution_record(result.solution), **sensitivity_record(result.sensitivity, result.model.offset_of)}
+    if fits_record(result.model):
+        record["fits"] = fits_record(result.model)
     if result.ideal is not None:      # force-closed clearances: the nominal as built against the ideal
         record["clearance"] = {"ideal": _row(result.ideal.outputs, result.ideal.outputs.values()),
                                "shift": _row(result.shift, result.shift.values())}

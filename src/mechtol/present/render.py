@@ -25,7 +25,7 @@ from ..analysis.comparison import Comparison
 from . import plots
 
 __all__ = ["fmt", "table", "units", "header", "solution_text", "sensitivity_text", "comparison_text",
-           "allocation_text", "comparison_markdown", "comparison_figure"]
+           "allocation_text", "comparison_markdown", "comparison_figure", "fits_text"]
 
 
 def fmt(x, digits: int = 6) -> str:
@@ -63,6 +63,12 @@ def units(model) -> tuple[dict[str, str], dict[str, str]]:
         for comp in out.components:
             outputs[comp] = out.unit or (model.length_unit if out.vector is not None else None) or ""
     return labels, outputs
+
+
+def fits_text(fits: dict) -> list[str]:
+    """A line for each parameter fitted to measurements: its source, family, mean and sigma, and why."""
+    return [f"{name}: fitted to {f['source']} ({f['n']} measurements): {f['family']}, mean {fmt(f['mean'], 7)}, "
+            f"sigma {fmt(f['std'], 4)}, tol {fmt(f['tol'], 4)}; {f['reason']}" for name, f in fits.items()]
 
 
 def header(model, record) -> list[str]:
@@ -118,6 +124,13 @@ def sensitivity_text(model, record) -> str:
         lines += ["percent variance contribution", table(["parameter"] + outputs, rows)]
     else:
         lines += ["no toleranced parameters: nothing varies"]
+    if "contribution_by_process" in record:
+        by = record["contribution_by_process"]
+        first = by[outputs[0]]
+        rows = [[f"{kind[:-1]} {n}"] + [pct(by[o][kind][n], 4) for o in outputs]
+                for kind in ("offsets", "levels", "dimensions") for n in first[kind]]
+        lines += ["", "percent variance by shared process offset, by level, and the dimensions' own",
+                  table(["source"] + outputs, rows)]
     return "\n".join(lines)
 
 
@@ -258,7 +271,8 @@ def allocation_text(model, record) -> str:
     for name, v in record.get("verification", {}).items():
         if v["method"] == "Monte Carlo over the cycle":
             lo, hi = v["interval"]
-            lines.append(f"check {name}: Monte Carlo over the cycle, {v['samples']} common samples, {fmt(v['probability'], 4)} "
+            lines.append(f"check {name}: Monte Carlo over the cycle, {v['samples']} common samples, "
+                         f"{fmt(v['probability'], 4)} "
                          f"left |e| <= {fmt(v['limit'], 5)} somewhere (95 % CI {fmt(lo, 4)} - {fmt(hi, 4)}) against "
                          f"{fmt(v['target'], 4)}: {'passed' if v['passed'] else 'FAILED'}")
         elif v["method"] == "vertex enumeration":
@@ -293,6 +307,11 @@ def comparison_markdown(result: Comparison, *, figure: str | None = None, source
         lines += [f"Position: {at} (declared units).", ""]
     if model.length_unit:
         lines += [f"Lengths in {model.length_unit}.", ""]
+    fitted = [p for p in model.parameters.values() if p.fit is not None]
+    if fitted:
+        lines += ["Parameters fitted to measurements:", ""] + [
+            f"- {p.name}: {p.fit.source} ({p.fit.n} rows), {p.fit.family}, mean {fmt(p.fit.mean, 7)}, sigma "
+            f"{fmt(p.fit.std, 4)}; {p.fit.reason}" for p in fitted] + [""]
     if model.clearances or model.features:
         lines += ["Joint clearances and zones: " + ", ".join(
             [f"{n} ({cl.model})" for n, cl in model.clearances.items()]

@@ -59,6 +59,7 @@ import casadi
 import numpy as np
 
 from ..errors import ConvergenceError
+from ..solver_options import cache_dir
 from .newton import RTOL, linearize, singular_error
 
 __all__ = ["BatchSolver", "BatchResult", "Reference", "batch_solver", "solve_many", "solve_stacked", "STATUS",
@@ -103,14 +104,6 @@ CFLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC", "-ffp-contract=off")
 #: QR, straight-line code); more: CasADi's sparse QR
 INLINE_SOLVE = 16
 _NOTICE = []
-
-
-def cache_dir() -> Path:
-    """Where compiled solvers are kept: $MECHTOL_CACHE_DIR, else $XDG_CACHE_HOME/mechtol, else ~/.cache/mechtol."""
-    if os.environ.get("MECHTOL_CACHE_DIR"):
-        return Path(os.environ["MECHTOL_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "mechtol"
 
 
 def compiler() -> str | None:

@@ -1,0 +1,435 @@
+"""Distributions fitted to measurements: a parameter's variation as the shop measured it.
+
+A parameter may name a column of measured values (``data = "measurements.csv", column = "w"``).
+:func:`fit` fits the candidate families by maximum likelihood (scipy.stats): ``normal``,
+``lognormal`` (its location at 0), ``weibull`` (three parameters), ``johnson_su``, ``johnson_sb``,
+and, from :data:`EMPIRICAL_FROM` rows, the ``empirical`` distribution of the data. It ranks them by
+Akaike's information criterion (AIC = 2k - 2 ln L), prefers the normal where it is within
+:data:`PARSIMONY` of the best (the data cannot tell them apart), and keeps the first in that order
+that an Anderson-Darling goodness-of-fit test does not reject at 5 %, its p-value from
+scipy.stats.goodness_of_fit (a parametric bootstrap that refits each sample, so it allows for the
+estimated parameters). The :class:`Fit` says what it chose and why.
+
+A fitted parameter's mean is the fit's (a shift from the nominal value, as ``shift`` is), its sigma
+the fit's, and its tolerance, for the methods that need one (the DLM worst case, vertices,
+allocation), the entry's ``tol`` or 3 sigma of the fit. The quantile maps X = F^-1(Phi(z)) of the
+families are closed forms, in numpy and in CasADi (FORM differentiates them); the empirical
+distribution has none that is smooth, so it serves sampling only, and it has no tail beyond the
+data. Several parameters from one file carry the data's rank correlation into the Gaussian copula
+(:func:`copula_correlation`: Spearman's rho to the normal copula's by 2 sin(pi rho / 6)).
+
+Examples
+--------
+>>> import numpy as np
+>>> x = 2.0 + 0.02 * np.random.default_rng(1).standard_normal(200)
+>>> f = fit(x, "w")
+>>> f.family, round(f.std, 4)
+('normal', 0.0185)
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import logging
+import math
+import os
+from dataclasses import asdict, dataclass, replace
+
+import casadi
+import numpy as np
+from scipy import special
+
+from ..solver_options import cache_dir
+from ..errors import ProblemError, checked_number, located
+from .declarations import Parameter, unit_scale
+
+__all__ = ["Fit", "fit", "fit_cached", "fitted_parameter", "FAMILIES", "read_columns", "numeric_column",
+           "copula_correlation", "bootstrap",
+           "MIN_ROWS", "EMPIRICAL_FROM"]
+
+#: the fitted families, in the order they are preferred at equal merit
+FAMILIES = ("normal", "lognormal", "weibull", "johnson_su", "johnson_sb", "empirical")
+#: fewer measurements than this are refused: no distribution can be told from them
+MIN_ROWS = 10
+#: the empirical distribution is a candidate from this many measurements on
+EMPIRICAL_FROM = 500
+#: an AIC within this of the best cannot be told from it: the normal is kept there
+PARSIMONY = 2.0
+#: the goodness-of-fit test's level and its Monte Carlo refits
+ALPHA = 0.05
+GOF_SAMPLES = 99
+#: the version of the fitting rules: a cached fit made under other rules is made again
+RULES = 1
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A distribution fitted to ``n`` measurements (declared units).
+
+    ``params`` are scipy.stats' (shapes, loc, scale; the empirical distribution's sorted data);
+    ``mean``, ``std``, ``skewness``, ``kurtosis`` (excess) the fitted distribution's; ``criteria``
+    each candidate's AIC (None where its fit failed); ``p_value`` the chosen family's goodness of
+    fit (None for the empirical distribution, which is the data); ``reason`` the choice in words;
+    ``factor`` scales the spread about the mean (an allocated tolerance, :meth:`scaled`).
+    """
+
+    family: str
+    params: tuple
+    n: int
+    mean: float
+    std: float
+    skewness: float
+    kurtosis: float
+    criteria: dict
+    p_value: float | None
+    reason: str
+    source: str = ""
+    factor: float = 1.0
+
+    @property
+    def smooth(self) -> bool:
+        """A quantile that can be differentiated (all but the empirical distribution)."""
+        return self.family != "empirical"
+
+    def scaled(self, factor: float) -> Fit:
+        """The same shape with its spread about the mean scaled by ``factor``."""
+        return replace(self, std=self.std * factor, factor=self.factor * factor)
+
+    def quantile(self, z):
+        """X = F^-1(Phi(z)) for standard normal z (numpy)."""
+        z = np.asarray(z, dtype=float)
+        return self.mean + self.factor * (_quantile(self.family, self.params, z, _NP) - self.mean)
+
+    def quantile_sx(self, z):
+        """X = F^-1(Phi(z)) as a CasADi expression (FORM: differentiable). The empirical distribution
+        has no smooth quantile: a ProblemError says so."""
+        if not self.smooth:
+            raise ProblemError(f"{self.source or 'this parameter'} follows the empirical distribution of its "
+                               "measurements, which has no smooth quantile for FORM or importance sampling: fit "
+                               "a family to it (family = \"johnson_su\", say)")
+        return self.mean + self.factor * (_quantile(self.family, self.params, z, _SX) - self.mean)
+
+    def pdf(self, x):
+        """The fitted density at x (None for the empirical distribution: it is the data)."""
+        if not self.smooth:
+            return None
+        dist, _ = _scipy(self.family)
+        x = self.mean + (np.asarray(x, dtype=float) - self.mean) / self.factor
+        return dist.pdf(x, *self.params) / self.factor
+
+    @property
+    def third_moment(self) -> float:
+        return self.skewness * self.std**3
+
+    @property
+    def fourth_moment(self) -> float:
+        return (self.kurtosis + 3.0) * self.std**4
+
+
+_NP = {"exp": np.exp, "log": np.log, "sinh": np.sinh, "upper": lambda z: special.ndtr(-z),
+       "power": np.power}
+_SX = {"exp": casadi.exp, "log": casadi.log, "sinh": casadi.sinh,
+       "upper": lambda z: 0.5 * (1.0 - casadi.erf(z / math.sqrt(2.0))), "power": lambda a, b: a**b}
+
+
+def _quantile(family, params, z, ops):
+    if family == "normal":
+        loc, scale = params
+        return loc + scale * z
+    if family == "lognormal":
+        s, loc, scale = params
+        return loc + scale * ops["exp"](s * z)
+    if family == "weibull":
+        c, loc, scale = params
+        return loc + scale * ops["power"](-ops["log"](ops["upper"](z)), 1.0 / c)
+    if family == "johnson_su":
+        a, b, loc, scale = params
+        return loc + scale * ops["sinh"]((z - a) / b)
+    if family == "johnson_sb":
+        a, b, loc, scale = params
+        return loc + scale / (1.0 + ops["exp"](-(z - a) / b))
+    if family == "empirical":
+        data = np.asarray(params)
+        n = len(data)
+        # plotting positions (i + 1/2) / n: no value beyond the smallest and largest measured
+        return np.interp(special.ndtr(z), (np.arange(n) + 0.5) / n, data)
+    raise ProblemError(f"unknown family {family!r} (one of: {', '.join(FAMILIES)})")
+
+
+def _scipy(family):
+    from scipy import stats      # ~1 s to import: only where something is fitted
+
+    return {"normal": (stats.norm, {}), "lognormal": (stats.lognorm, {"floc": 0.0}),
+            "weibull": (stats.weibull_min, {}), "johnson_su": (stats.johnsonsu, {}),
+            "johnson_sb": (stats.johnsonsb, {})}[family]
+
+
+def _mle(family, x):
+    """(params, AIC) of one family, or None where it cannot be fitted."""
+    dist, fixed = _scipy(family)
+    try:
+        with np.errstate(all="ignore"):
+            params = tuple(float(v) for v in dist.fit(x, **fixed))
+            loglike = float(np.sum(dist.logpdf(x, *params)))
+    except (ValueError, RuntimeError, FloatingPointError):
+        return None
+    if not math.isfinite(loglike):
+        return None
+    try:                         # a degenerate optimum (a Johnson SB with enormous shapes) has no moments
+        moments = _moments(family, params, x)
+    except (ValueError, OverflowError):
+        return None
+    if not all(math.isfinite(v) for v in moments) or not moments[1] > 0:
+        return None
+    k = len(params) - len(fixed)
+    return params, 2 * k - 2 * loglike
+
+
+def _p_value(family, params, x, seed) -> float:
+    from scipy import stats
+
+    dist, fixed = _scipy(family)
+    known = {"loc": 0.0} if "floc" in fixed else {}
+    # each bootstrap sample's fit starts from this one's: the same answer, found sooner
+    names = [*(dist.shapes.split(", ") if dist.shapes else []), "loc", "scale"]
+    guessed = {n: v for n, v in zip(names, params) if n not in known}
+    with np.errstate(all="ignore"):
+        res = stats.goodness_of_fit(dist, x, known_params=known, guessed_params=guessed, statistic="ad",
+                                    n_mc_samples=GOF_SAMPLES, rng=np.random.default_rng(seed))
+    return float(res.pvalue)
+
+
+def _moments(family, params, x):
+    if family == "empirical":
+        m, s = float(np.mean(x)), float(np.std(x, ddof=1))
+        d = (x - m) / s
+        return m, s, float(np.mean(d**3)), float(np.mean(d**4) - 3.0)
+    dist, _ = _scipy(family)
+    with np.errstate(all="ignore"):
+        m, v, sk, ku = (float(a) for a in dist.stats(*params, moments="mvsk"))
+    return m, math.sqrt(v), sk, ku
+
+
+def fit(values, name: str = "", *, family: str | None = None, seed: int = 0, test: bool = True) -> Fit:
+    """The distribution of ``values`` (module docstring); ``family`` fixes the family instead of choosing
+    (``test``: with its goodness-of-fit test; a bootstrap's refits leave it out).
+
+    Raises
+    ------
+    ProblemError
+        Fewer than :data:`MIN_ROWS` values, a value that is not a finite number, a constant column,
+        an unknown family, or one that cannot be fitted to these values.
+    """
+    x = _checked(values, name)
+    n = len(x)
+    if family is not None and family not in FAMILIES:
+        raise ProblemError(f"unknown family {family!r} (one of: {', '.join(FAMILIES)})")
+    names = [family] if family is not None else [f for f in FAMILIES if f != "empirical" or n >= EMPIRICAL_FROM]
+    criteria, fits = {}, {}
+    for f in names:
+        if f == "empirical":
+            criteria[f] = None
+            continue
+        got = _mle(f, x)
+        criteria[f] = None if got is None else got[1]
+        if got is not None:
+            fits[f] = got[0]
+    if family is not None:
+        if family == "empirical":
+            return _empirical(x, name, criteria, f"empirical: asked for ({n} measurements)")
+        if family not in fits:
+            raise ProblemError(f"{name}: the {family} family cannot be fitted to these {n} values")
+        m, s, sk, ku = _moments(family, fits[family], x)
+        p = _p_value(family, fits[family], x, seed) if test else None
+        tested = f"; Anderson-Darling p = {p:.2f} with its parameters estimated" if test else ""
+        return Fit(family, fits[family], n, m, s, sk, ku, criteria, p, f"{family}: asked for{tested}", name)
+    ranked = sorted(fits, key=lambda f: criteria[f])
+    if "normal" in fits and criteria["normal"] - criteria[ranked[0]] < PARSIMONY:
+        ranked.remove("normal")
+        ranked.insert(0, "normal")
+    why = ", ".join(f"{f} {criteria[f]:.1f}" for f in sorted(fits, key=lambda f: criteria[f]))
+    rejected = []
+    for f in ranked:
+        p = _p_value(f, fits[f], x, seed)
+        if p >= ALPHA:
+            m, s, sk, ku = _moments(f, fits[f], x)
+            lead = ("by AIC" if f == sorted(fits, key=lambda g: criteria[g])[0] else
+                    f"within {PARSIMONY:g} of the best AIC, the simplest" if f == "normal" else "by AIC")
+            extra = f"; rejected first: {', '.join(rejected)}" if rejected else ""
+            return Fit(f, fits[f], n, m, s, sk, ku, criteria, p,
+                       f"{f} {lead} (AIC: {why}); Anderson-Darling p = {p:.2f} with its parameters "
+                       f"estimated{extra}", name)
+        rejected.append(f"{f} (p = {p:.2f})")
+    if n >= EMPIRICAL_FROM:
+        return _empirical(x, name, criteria, f"empirical: every family is rejected at {ALPHA:g} "
+                                             f"({', '.join(rejected)}); {n} measurements")
+    f = ranked[0]
+    m, s, sk, ku = _moments(f, fits[f], x)
+    return Fit(f, fits[f], n, m, s, sk, ku, criteria, None,
+               f"{f} by AIC (AIC: {why}), though every family is rejected at {ALPHA:g} ({', '.join(rejected)}) "
+               f"and {n} measurements are too few for the empirical distribution (from {EMPIRICAL_FROM})", name)
+
+
+def fit_cached(values, name: str = "", *, family: str | None = None, seed: int = 0) -> Fit:
+    """:func:`fit`, kept in the cache (:mod:`mechtol.cache`) under the values, the family asked for, the
+    seed and the fitting rules: a problem loaded again does not fit again (the choice takes seconds)."""
+    x = _checked(values, name)
+    import scipy
+
+    key = hashlib.sha256(json.dumps([RULES, scipy.__version__, family, seed]).encode() + x.tobytes()).hexdigest()
+    path = cache_dir() / "fits" / f"{key}.json"
+    try:
+        stored = json.loads(path.read_text())
+        stored["params"] = tuple(stored["params"])
+        return replace(Fit(**stored), source=name)
+    except (OSError, ValueError, TypeError, KeyError):
+        pass
+    result = fit(x, name, family=family, seed=seed)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(asdict(result)))
+        os.replace(tmp, path)
+    except OSError as err:       # a cache that cannot be written costs time, not correctness
+        logger.debug("fit not cached: %s", err)
+    return result
+
+
+def _empirical(x, name, criteria, reason) -> Fit:
+    m, s, sk, ku = _moments("empirical", None, x)
+    return Fit("empirical", tuple(np.sort(x).tolist()), len(x), m, s, sk, ku, criteria, None,
+               reason + "; no tail beyond the data (smallest and largest measured)", name)
+
+
+def _checked(values, name) -> np.ndarray:
+    x = np.asarray(values, dtype=float)
+    if x.ndim != 1 or len(x) < MIN_ROWS:
+        raise ProblemError(f"{name}: {len(x)} measurements are too few to fit a distribution (at least {MIN_ROWS})")
+    if not np.all(np.isfinite(x)):
+        k = int(np.flatnonzero(~np.isfinite(x))[0])
+        raise ProblemError(f"{name}: measurement {k + 1} is {x[k]!r}, not a finite number")
+    if np.ptp(x) == 0:
+        raise ProblemError(f"{name}: every measurement is {x[0]:g}: a constant has no distribution to fit")
+    return x
+
+
+def read_columns(path) -> tuple[list[str], dict[str, list[str]]]:
+    """The header and the cells of a CSV file (text, column by column).
+
+    Raises
+    ------
+    ProblemError
+        The file cannot be read, has no header, or a row has another number of cells.
+    """
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            rows = [r for r in csv.reader(f) if any(cell.strip() for cell in r)]
+    except OSError as err:
+        raise ProblemError(f"cannot read the measurements {path}: {err.strerror}") from None
+    except (UnicodeDecodeError, csv.Error) as err:
+        raise ProblemError(f"{path} is not a CSV text file: {err}") from None
+    if not rows:
+        raise ProblemError(f"{path} is empty: a CSV file with a header row is expected")
+    header = [h.strip() for h in rows[0]]
+    if len(set(header)) != len(header) or not all(header):
+        raise ProblemError(f"{path}: the header must name every column once, got {', '.join(header)}")
+    for k, r in enumerate(rows[1:], start=2):
+        if len(r) != len(header):
+            raise ProblemError(f"{path}, row {k}: {len(r)} cells where the header has {len(header)}")
+    return header, {h: [r[j].strip() for r in rows[1:]] for j, h in enumerate(header)}
+
+
+def numeric_column(cells: list[str], name: str) -> np.ndarray:
+    """A column's cells as numbers; a cell that is not a finite number is a ProblemError naming it."""
+    out = np.empty(len(cells))
+    for k, cell in enumerate(cells):
+        try:
+            out[k] = float(cell)
+        except ValueError:
+            raise ProblemError(f"{name}: row {k + 2} holds {cell!r}, not a number") from None
+        if not math.isfinite(out[k]):
+            raise ProblemError(f"{name}: row {k + 2} holds {cell!r}, not a finite number")
+    return out
+
+
+def copula_correlation(columns: dict[str, np.ndarray]) -> dict[tuple[str, str], float]:
+    """The Gaussian copula's correlation of each pair of columns, 2 sin(pi rho_S / 6) from their
+    Spearman rank correlation rho_S (the normal copula's relation between the two)."""
+    names = list(columns)
+    ranks = {n: _ranks(columns[n]) for n in names}
+    out = {}
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            rho = float(np.corrcoef(ranks[a], ranks[b])[0, 1])
+            out[(a, b)] = 2.0 * math.sin(math.pi * rho / 6.0)
+    return out
+
+
+def _ranks(x) -> np.ndarray:
+    """Average ranks (ties share theirs)."""
+    order = np.argsort(x, kind="mergesort")
+    ranks = np.empty(len(x))
+    ranks[order] = np.arange(1, len(x) + 1)
+    values = np.asarray(x)[order]
+    start = 0
+    for k in range(1, len(x) + 1):
+        if k == len(x) or values[k] != values[start]:
+            ranks[order[start:k]] = (start + 1 + k) / 2.0
+            start = k
+    return ranks
+
+
+def _outside(f: Fit, lsl, usl) -> float:
+    """The fitted distribution's share outside [lsl, usl]."""
+    if f.family == "empirical":
+        x = np.asarray(f.params)
+        return float(np.mean((x < lsl) | (x > usl)))
+    dist, _ = _scipy(f.family)
+    return float(dist.cdf(lsl, *f.params) + dist.sf(usl, *f.params))
+
+
+def capability(f: Fit, lsl: float, usl: float) -> dict:
+    """Cp = (usl - lsl) / 6 sigma, Cpk = min(usl - mean, mean - lsl) / 3 sigma and the share outside."""
+    return {"cp": (usl - lsl) / (6 * f.std), "cpk": min(usl - f.mean, f.mean - lsl) / (3 * f.std),
+            "outside": _outside(f, lsl, usl)}
+
+
+def bootstrap(f: Fit, lsl: float, usl: float, *, confidence: float = 0.95, resamples: int = 200,
+              seed: int = 0) -> dict:
+    """Intervals of Cp, Cpk and the share outside from a parametric bootstrap of the fit: ``resamples``
+    sets of n values drawn from the fitted distribution, each refitted (the same family), their
+    percentile interval at ``confidence``. The empirical distribution is resampled (a plain bootstrap)."""
+    rng = np.random.default_rng(seed)
+    values = {"cp": [], "cpk": [], "outside": []}
+    for _ in range(resamples):
+        if f.family == "empirical":
+            x = rng.choice(np.asarray(f.params), size=f.n, replace=True)
+        else:
+            x = f.quantile(rng.standard_normal(f.n))
+        try:
+            g = fit(x, f.source, family=f.family, test=False) if f.family != "empirical" else \
+                _empirical(_checked(x, f.source), f.source, {}, "")
+        except ProblemError:
+            continue
+        for k, v in capability(g, lsl, usl).items():
+            values[k].append(v)
+    lo, hi = (1 - confidence) / 2, (1 + confidence) / 2
+    return {k: (float(np.quantile(v, lo)), float(np.quantile(v, hi))) for k, v in values.items() if v}
+
+
+def fitted_parameter(name: str, nominal, fit_: Fit, *, tol=None, unit=None, others: bool = False) -> Parameter:
+    """The Parameter a fit makes: its mean (a shift from ``nominal``), sigma and family; ``tol`` (for the
+    worst case, vertices and allocation) the given one or 3 sigma of the fit. ``others``: a spread was
+    given besides the fit, which is refused."""
+    with located("parameters", name):
+        if others:
+            raise ProblemError("a parameter fitted to measurements takes its distribution from them: "
+                               "give nominal (and tol) only")
+        nominal = checked_number(nominal, "nominal")
+        unit_scale(unit)
+        tol = 3.0 * fit_.std if tol is None else checked_number(tol, "tol", positive=True)
+    return Parameter(name, nominal, tol, fit_.std, fit_.family, unit, fit_.mean - nominal, None, fit_)

@@ -1,0 +1,192 @@
+"""Distributions fitted to measurements (issue 29).
+
+References apart from the code path: synthetic data drawn from known distributions (their true share
+outside a band against the bootstrap interval of the fitted one), a bivariate normal's correlation,
+the second-order variance of x^2 in closed form from the fitted moments, and scipy.stats' own
+quantiles of the fitted families.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import special, stats
+
+import mechtol
+from mechtol.cli import main
+from mechtol.errors import ProblemError
+from mechtol.model import fits
+
+
+def test_a_normal_sample_is_fitted_normal():
+    x = 5.0 + 0.2 * np.random.default_rng(11).standard_normal(400)
+    f = fits.fit(x, "x")
+    assert f.family == "normal" and f.p_value >= fits.ALPHA
+    # the MLE's mean and sigma within 4 of their standard errors, 0.2 / sqrt(n) and 0.2 / sqrt(2n)
+    assert abs(f.mean - 5.0) < 4 * 0.2 / 20 and abs(f.std - 0.2) < 4 * 0.2 / math.sqrt(800)
+    assert "AIC" in f.reason and "Anderson-Darling" in f.reason
+
+
+@pytest.mark.parametrize("family, draw", [
+    ("weibull", lambda rng, n: 1.0 + 0.3 * rng.weibull(1.6, n)),
+    ("lognormal", lambda rng, n: np.exp(0.4 * rng.standard_normal(n))),
+])
+def test_a_skewed_sample_is_recovered_within_its_interval(family, draw):
+    # the true share above a limit lies in the parametric bootstrap's 95 % interval of the fitted one
+    x = draw(np.random.default_rng(12), 300)
+    f = fits.fit(x, "x")
+    assert f.family != "normal" and f.skewness > 0.3            # a skewed family is chosen
+    truth = {"weibull": lambda t: math.exp(-((t - 1.0) / 0.3) ** 1.6),
+             "lognormal": lambda t: float(special.ndtr(-math.log(t) / 0.4))}[family]
+    usl = float(np.quantile(x, 0.97))
+    lsl = -1e9
+    lo, hi = fits.bootstrap(f, lsl, usl, confidence=0.95, resamples=100, seed=3)["outside"]
+    assert lo <= truth(usl) <= hi
+
+
+def test_the_quantiles_are_scipys():
+    # the closed-form quantile maps (numpy and CasADi) against scipy.stats' ppf of the fitted families
+    import casadi
+
+    rng = np.random.default_rng(13)
+    z = np.array([-2.5, -1.0, 0.0, 0.7, 2.2])
+    x = 1.0 + 0.5 * rng.beta(2.0, 4.0, 400)           # positive, bounded, skewed: every family fits it
+    zs = casadi.SX.sym("z")
+    for family, dist in (("normal", stats.norm), ("lognormal", stats.lognorm), ("weibull", stats.weibull_min),
+                         ("johnson_su", stats.johnsonsu), ("johnson_sb", stats.johnsonsb)):
+        f = fits.fit(x, "x", family=family, test=False)
+        expected = dist.ppf(special.ndtr(z), *f.params)
+        assert f.quantile(z) == pytest.approx(expected, rel=1e-9), family
+        q = casadi.Function("q", [zs], [f.quantile_sx(zs)])
+        assert [float(q(v)) for v in z] == pytest.approx(expected, rel=1e-8), family
+
+
+def test_many_measurements_of_no_family_are_their_own_distribution():
+    # a bimodal process (two machines) rejects every family; from 500 rows the empirical one is used,
+    # which has no tail beyond the data and no smooth quantile
+    rng = np.random.default_rng(14)
+    x = np.concatenate([10 + 0.02 * rng.standard_normal(300), 10.1 + 0.02 * rng.standard_normal(300)])
+    f = fits.fit(x, "x")
+    assert f.family == "empirical" and "rejected" in f.reason and "no tail beyond the data" in f.reason
+    q = f.quantile(np.array([-9.0, 0.0, 9.0]))
+    assert q[0] == x.min() and q[2] == x.max()
+    with pytest.raises(ProblemError, match="no smooth quantile"):
+        f.quantile_sx(0.0)
+
+
+def test_the_rank_correlation_enters_the_copula():
+    # bivariate normal, rho 0.6: Spearman's rho is (6/pi) asin(rho/2), and 2 sin(pi rho_S / 6) gives back rho
+    rng = np.random.default_rng(15)
+    z = rng.standard_normal((2, 4000))
+    a, b = z[0], 0.6 * z[0] + 0.8 * z[1]
+    rho = fits.copula_correlation({"a": np.exp(a), "b": b})[("a", "b")]      # ranks: a monotone map is no matter
+    assert abs(rho - 0.6) < 4 * (1 - 0.36) / math.sqrt(4000)
+
+
+def _problem(tmp_path, rows, entry='{ nominal = 2.0, data = "m.csv" }', header="w"):
+    (tmp_path / "m.csv").write_text(header + "\n" + "\n".join(rows) + "\n")
+    text = f"""
+[parameters]
+w = {entry}
+[unknowns]
+y = 1.0
+[equations]
+e = "y = w^2"
+[outputs]
+y = "y"
+"""
+    return text
+
+
+def test_a_bad_column_is_refused_where_it_is(tmp_path):
+    rng = np.random.default_rng(16)
+    good = [f"{2 + 0.01 * v:.5f}" for v in rng.standard_normal(30)]
+    cases = [(good[:5], "too few"), (good[:12] + ["n/a"] + good[12:], "row 14 holds 'n/a', not a number"),
+             (["2.0"] * 30, "constant has no distribution"), (good[:12] + ["nan"] + good[12:], "not a finite number")]
+    for rows, message in cases:
+        with pytest.raises(ProblemError, match=message):
+            mechtol.loads(_problem(tmp_path, rows), base=tmp_path)
+    with pytest.raises(ProblemError, match="has no column 'v'"):
+        mechtol.loads(_problem(tmp_path, good, '{ nominal = 2.0, data = "m.csv", column = "v" }'), base=tmp_path)
+    with pytest.raises(ProblemError, match="give nominal .and tol. only"):
+        mechtol.loads(_problem(tmp_path, good, '{ nominal = 2.0, data = "m.csv", sigma = 0.1 }'), base=tmp_path)
+    with pytest.raises(ProblemError, match="cannot read the measurements"):
+        mechtol.loads(_problem(tmp_path, good, '{ nominal = 2.0, data = "none.csv" }'), base=tmp_path)
+
+
+def test_a_skewed_fit_enters_the_second_order_moments(tmp_path):
+    # y = w^2 with w = mu + d: Var(y) = 4 mu^2 s^2 + 4 mu m3 + (m4 - s^4), exact to second order
+    x = np.exp(0.3 * np.random.default_rng(17).standard_normal(300))
+    text = _problem(tmp_path, [f"{v:.8f}" for v in x], '{ nominal = 1.0, data = "m.csv", family = "lognormal" }')
+    model = mechtol.loads(text, base=tmp_path)
+    f = model.parameters["w"].fit
+    mu, s = f.mean, f.std
+    var = 4 * mu**2 * s**2 + 4 * mu * f.third_moment + (f.fourth_moment - s**4)
+    so = mechtol.second_order(mechtol.solve(model))
+    assert so.std[0] == pytest.approx(math.sqrt(var), rel=1e-9)
+    assert so.mean[0] == pytest.approx(mu**2 + s**2, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def measured(problems):
+    return problems / "fourbar_fig41_measured.toml"
+
+
+def test_the_shipped_measurements_are_their_script(problems, tmp_path):
+    import runpy
+
+    script = runpy.run_path(str(problems / "data" / "fig41_links.py"))
+    import csv
+
+    with open(problems / "data" / "fig41_links.csv", newline="") as f:
+        assert list(csv.reader(f)) == script["rows"]()
+
+
+def test_a_measured_problem_runs_through_every_command(measured, tmp_path, capsys):
+    # the chosen fits are stated by every command, in its JSON and above its text
+    for command in (["solve"], ["sensitivity"], ["analyze", "--method", "all", "--samples", "4000"],
+                    ["sweep", "--samples", "2000", "--check-positions", "2"],
+                    ["allocate", "--verify", "--samples", "2000"]):
+        assert main([command[0], str(measured), *command[1:], "--json"]) == 0, command
+        record = json.loads(capsys.readouterr().out)
+        assert set(record["fits"]) == {"r1", "r2", "r3", "r4"}, command
+        assert record["fits"]["r2"]["family"] == "johnson_su" and record["fits"]["r1"]["family"] == "normal"
+    assert main(["solve", str(measured)]) == 0
+    assert "r4: fitted to data/fig41_links.csv:r4 (80 measurements): johnson_su" in capsys.readouterr().out
+    assert main(["report", str(measured), "--out", str(tmp_path), "--samples", "2000", "--format", "html",
+                 "--quiet"]) == 0
+    assert "r2 is fitted to data/fig41_links.csv:r2 (80 measurements): johnson_su" in (tmp_path / "report.html").read_text()
+    assert main(["report", str(measured), "--out", str(tmp_path / "md"), "--samples", "2000", "--quiet"]) == 0
+    assert "- r4: data/fig41_links.csv:r4 (80 rows), johnson_su" in (tmp_path / "md" / "report.md").read_text()
+    assert set(json.loads((tmp_path / "md" / "summary.json").read_text())["fits"]) == {"r1", "r2", "r3", "r4"}
+    model = mechtol.load(measured)
+    # the analyses centre on the fitted means, and r3, r4 (one fixture) are correlated in the copula
+    assert model.compiled.nominal[0] == pytest.approx(model.parameters["r1"].fit.mean)
+    assert model.correlations[("r3", "r4")] > 0.4
+
+
+def test_fit_on_the_command_line(problems, capsys):
+    data = str(problems / "data" / "fig41_links.csv")
+    assert main(["fit", data, "--limits", "r1=2.2435,2.3035", "--confidence", "0.9", "--resamples", "20",
+                 "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["skipped"] == {"part": "not numeric (row 2 holds 'P-001')"}
+    r1 = record["columns"]["r1"]
+    assert r1["family"] == "normal" and r1["capability"]["cp"] == pytest.approx(0.06 / (6 * r1["std"]))
+    lo, hi = r1["intervals"]["cp"]
+    assert lo < r1["capability"]["cp"] < hi
+    assert r1["toml"].startswith('r1 = { nominal = 2.2735, data = ') and 'family = "normal"' in r1["toml"]
+    assert main(["fit", data, "--column", "r3"]) == 0
+    text = capsys.readouterr().out
+    assert "column part" not in text and "[parameters] entries" in text     # only the column asked for
+    assert main(["fit", data, "--limits", "r1=3,2"]) == 2
+
+
+def test_the_allocation_holds_the_measured_correlation(measured):
+    # r3 and r4 are correlated (one fixture): at the allocated tolerances the band over the cycle, which
+    # takes the full covariance (mechtol.analysis.bands), touches the spec's 0.05 cm at its worst position
+    model = mechtol.load(measured)
+    r = mechtol.allocate(model)
+    band = mechtol.error_band(mechtol.sweep(model.with_tolerances(r.tolerances), "theta6"))
+    assert np.nanmax(band.normal_error) == pytest.approx(0.05, rel=1e-6)
