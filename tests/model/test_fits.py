@@ -156,7 +156,8 @@ def test_a_measured_problem_runs_through_every_command(measured, tmp_path, capsy
     assert "r4: fitted to data/fig41_links.csv:r4 (80 measurements): johnson_su" in capsys.readouterr().out
     assert main(["report", str(measured), "--out", str(tmp_path), "--samples", "2000", "--format", "html",
                  "--quiet"]) == 0
-    assert "r2 is fitted to data/fig41_links.csv:r2 (80 measurements): johnson_su" in (tmp_path / "report.html").read_text()
+    page = (tmp_path / "report.html").read_text()
+    assert "r2 is fitted to data/fig41_links.csv:r2 (80 measurements): johnson_su" in page
     assert main(["report", str(measured), "--out", str(tmp_path / "md"), "--samples", "2000", "--quiet"]) == 0
     assert "- r4: data/fig41_links.csv:r4 (80 rows), johnson_su" in (tmp_path / "md" / "report.md").read_text()
     assert set(json.loads((tmp_path / "md" / "summary.json").read_text())["fits"]) == {"r1", "r2", "r3", "r4"}

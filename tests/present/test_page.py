@@ -32,8 +32,8 @@ class _Reader(HTMLParser):
             self._table[tag] += 1
         elif tag == "img":
             self.images.append(a.get("src", ""))
-        elif tag in ("link", "script", "iframe", "object", "embed"):
-            self.external.append(tag)
+        elif tag in ("link", "iframe", "object", "embed") or (tag == "script" and "src" in a):
+            self.external.append(tag)             # the what-if section's script is inline (issue 30)
         for key in ("src", "href"):
             if key in a and a[key] and not a[key].startswith(("data:", "#")):
                 self.external.append(a[key])

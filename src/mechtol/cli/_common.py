@@ -26,6 +26,36 @@ def add_problem_arguments(parser):
                         help="print one JSON object on stdout and nothing else")
 
 
+TOL_HELP = ("a parameter's tolerance for this run, in its unit (repeatable): the declared tol/sigma ratio is kept "
+            "(a normal's sigma = tol/3 unless declared otherwise, an exact parameter's too; a uniform's and a "
+            "triangular's half-width; an asymmetric tolerance keeps its shifted mean, Cp its ratio; a measured "
+            "shape scales about its mean; a pin's or hole's diameter changes its joint's clearance)")
+
+
+def add_tolerance_argument(parser):
+    parser.add_argument("--tol", action="append", default=[], metavar="NAME=VALUE", help=TOL_HELP)
+
+
+def parse_tolerances(items: list[str]) -> dict[str, float]:
+    """``["r2=0.02"]`` -> ``{"r2": 0.02}`` (--tol); each name once, a positive finite value."""
+    values = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ArgumentError(f"--tol {item!r}: write NAME=VALUE, e.g. --tol r2=0.02")
+        try:
+            number = float(value)
+        except ValueError:
+            raise ArgumentError(f"--tol {item!r}: {value!r} is not a number") from None
+        if not (math.isfinite(number) and number > 0):
+            raise ArgumentError(f"--tol {item!r}: a tolerance is a positive number")
+        if name in values:
+            raise ArgumentError(f"--tol {name} is given twice: give each parameter once")
+        values[name] = number
+    return values
+
+
 def _integer(text: str, least: int, too_small: str) -> int:
     """``text`` as an integer >= ``least``, else argparse's error (``too_small`` before the value)."""
     try:
@@ -71,6 +101,13 @@ def load_problem(args, *, outputs: bool = True):
     """Load the problem and check the --at names against its inputs; unless ``outputs`` is False
     (``mechtol solve``, which shows the unknowns too), the problem must declare an output."""
     model = load(args.problem)
+    tolerances = parse_tolerances(getattr(args, "tol", []))
+    if tolerances:
+        try:
+            model = model.with_tolerances(tolerances, keep_ratio=True)
+        except ProblemError as err:
+            err.message = f"--tol: {err.message}"
+            raise err.locate(source=model.source)
     if not model.outputs and not model.unknowns:
         raise ProblemError("the problem declares no [outputs] and no [unknowns]: there is nothing to compute",
                            source=model.source)

@@ -6,7 +6,7 @@ from ..analysis.allocation import allocate, verify
 from ..errors import ArgumentError
 from ..present.records import allocation_record
 from ..present.render import allocation_text
-from ._common import emit, load_problem, positive_int, seed
+from ._common import add_tolerance_argument, emit, load_problem, positive_int, seed
 
 
 def add_parser(sub):

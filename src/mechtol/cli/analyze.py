@@ -6,7 +6,7 @@ from ..analysis.comparison import EXTRA_METHODS, METHODS, compare
 from ..present.records import comparison_record
 from ..present.render import comparison_text
 from ..solver.assembly import solve
-from ._common import (add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
+from ._common import (add_tolerance_argument, add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
                       positive_int, progress_bar, seed)
 
 
@@ -30,6 +30,7 @@ def add_parser(sub):
                    help="Monte Carlo samples (default 100000)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
     add_backend_arguments(p)
+    add_tolerance_argument(p)
     p.set_defaults(run=run)
 
 

@@ -20,7 +20,7 @@ from ..present.render import comparison_figure, comparison_markdown, histogram_f
 from ..present.sweeps import cycle_figure, cycle_markdown
 from ..solver.assembly import sweep
 from ..solver.sampling import DESIGNS
-from ._common import AT_HELP, load_problem, positive_int, seed
+from ._common import AT_HELP, add_tolerance_argument, load_problem, positive_int, seed
 from .sweep import limit_argument
 
 
@@ -45,6 +45,7 @@ def add_parser(sub):
                    help="also the share of mechanisms whose NAME (a point, or a scalar output) leaves "
                         "|deviation| <= EPS anywhere over the swept input (as 'sweep --limit'); a problem's "
                         "cycle specs add theirs. Monte Carlo with --samples common samples")
+    add_tolerance_argument(p)
     p.add_argument("--format", choices=("markdown", "html", "csv"), default="markdown",
                    help="markdown (report.md with PNG figures, the default), html (one self-contained "
                         "report.html: every section, figures inline, opens offline) or csv (the tables)")

@@ -15,7 +15,7 @@ from ..errors import ArgumentError
 from ..present.files import save_figure
 from ..present.records import band_record, cycle_record
 from ..present.sweeps import band_figure, band_text, cycle_figure, cycle_text
-from ._common import (add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
+from ._common import (add_tolerance_argument, add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
                       positive_int, progress_bar, seed)
 
 
@@ -50,6 +50,7 @@ def add_parser(sub):
     p.add_argument("--plot", metavar="FILE.png",
                    help="also draw the band into this PNG file (with --limit, each NAME's shares into FILE_NAME.png)")
     add_backend_arguments(p)
+    add_tolerance_argument(p)
     p.set_defaults(run=run)
 
 

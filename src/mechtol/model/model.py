@@ -447,9 +447,12 @@ class Model:
         input it sweeps and the point it keeps (planar vector output): :meth:`DesignSpec.check`."""
         return spec.check(self)
 
-    def with_tolerances(self, tolerances: Mapping[str, float], *, name: str | None = None) -> Model:
+    def with_tolerances(self, tolerances: Mapping[str, float], *, name: str | None = None,
+                        keep_ratio: bool = False) -> Model:
         """A copy of this model with other tolerances (declared units; sigma = tol / the process
-        ratio of each parameter: its cost's, else its own tol/sigma, else its distribution's).
+        ratio of each parameter: its cost's, else its own tol/sigma, else its distribution's;
+        with ``keep_ratio`` its own declared one even where a cost model states another: what
+        ``--tol`` does).
 
         Everything else is this model's: the copy is made whole, then the tolerances replaced.
 
@@ -467,7 +470,7 @@ class Model:
             if p.name not in tolerances:
                 continue
             cost = self.costs.get(p.name)
-            ratio = process_ratio(p, cost.ratio if cost is not None else None)
+            ratio = process_ratio(p, cost.ratio if cost is not None and not keep_ratio else None)
             t = checked_number(tolerances[p.name], f"the tolerance of '{p.name}'", positive=True)
             if p.fit is not None:      # measured: the same shape, its spread scaled to the new tolerance
                 factor = t / ratio / p.sigma

@@ -9,8 +9,9 @@ nominal position with a drawing of the mechanism's loops; sensitivities, stack-u
 chart of the contributions; the worst case by DLM, vertices and IPOPT with the ellipse (or the
 ellipsoid's projections) and the Monte Carlo cloud; Monte Carlo with its failure accounting;
 rejects and capability with histograms where outputs have limits; Sobol indices where they were
-computed; the band over the sweep; the allocation; "what to tighten, what to relax", computed
-from the contributions and the allocation; and the run's provenance.
+computed; the band over the sweep; the allocation; a what-if section whose tolerances are live inputs
+(:mod:`mechtol.present.whatif`: the first-order answers recomputed in the page); "what to tighten,
+what to relax", computed from the contributions and the allocation; and the run's provenance.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from . import plots
 from .records import comparison_record
 from .render import comparison_figure, histogram_figure, pareto_figure
 from .sweeps import band_figure, cycle_figure, cycle_rows
+from .whatif import whatif_section
 
 __all__ = ["report_html", "advice", "csv_tables", "CSS"]
 
@@ -298,6 +300,7 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             _worst_case(result), _monte_carlo(result, record), _limits(result), _sobol(result),
             _band(model, band, check, failed.get("band"), cycles, failed.get("cycle")),
             _allocation(allocation, failed.get("allocation")),
+            whatif_section(result, band, source=source) if result.sensitivity.varies else "",
             _section("What to tighten, what to relax",
                      "<ul>" + "".join(f"<li>{html.escape(t)}</li>" for t in lines) + "</ul>" if lines else
                      _p("Nothing varies.")),

@@ -52,10 +52,12 @@ def _readme(r, pngs) -> str:
 file (figures inline, no external script, font or style sheet) that opens offline and prints. Its
 sections: the problem, the nominal position with the mechanism's loops drawn, sensitivities and
 stack-ups with a Pareto chart, the worst case three ways with the ellipse and the Monte Carlo
-cloud, Monte Carlo with its failure accounting, the band over the crank cycle, the allocation,
-what to tighten and what to relax (computed from the contributions and the allocation), and the
-provenance (mechtol's version, the problem file's SHA-256, the seed and samples; no date here, so
-that the page regenerates byte for byte). `summary.json` holds the numbers (`analyze --json`'s).
+cloud, Monte Carlo with its failure accounting, the band over the crank cycle, the allocation, a
+what-if section whose tolerances are live inputs (the first-order answers recomputed in the page as
+they change, with the command that re-runs the nonlinear methods), what to tighten and what to
+relax (computed from the contributions and the allocation), and the provenance (mechtol's version,
+the problem file's SHA-256, the seed and samples; no date here, so that the page regenerates byte
+for byte). `summary.json` holds the numbers (`analyze --json`'s).
 """
 
 
