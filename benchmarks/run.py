@@ -1,6 +1,10 @@
 """mechtol's speed and scale, measured in one run and printed as one table (not a test).
 
-    python benchmarks/run.py [--quick]
+    python benchmarks/run.py [--quick] [--targets]
+
+First the speed targets of issue 31 (``targets()``; ``--targets`` prints only them), each a
+ratio of A against B alternated five times, the median of the pairs, with the CPU's vector
+extensions and the instruction-set level mechtol's step is built for printed above them.
 
 For problems/fourbar_fig41.toml at theta6 = 120 deg, over the same parameter samples:
 mechtol's Monte Carlo (compiled and interpreted, every sample checked) against a plain loop of
@@ -178,11 +182,122 @@ def clutch_rates(samples=200_000):
     return out
 
 
+def pairs(a, b, n=5):
+    """A and B (callables) alternated n times: the median of the ratios a/b, and the median times."""
+    ta, tb = [], []
+    for _ in range(n):
+        for fn, times in ((a, ta), (b, tb)):
+            t = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t)
+    return float(np.median(np.array(ta) / np.array(tb))), float(np.median(ta)), float(np.median(tb))
+
+
+def _command(cmd):
+    return lambda: subprocess.run(cmd, check=True, capture_output=True)
+
+
+#: the closed form over the sweep's cycle as a process: draws, solves at every position, the std
+#: along each position's normal (what `mechtol sweep --check-positions 100` computes)
+CYCLE_SCRIPT = """
+import math, sys, numpy as np
+sys.path.insert(0, {here!r})
+from run import closed_form
+N, rng = {samples}, np.random.default_rng(3)
+nominal = np.array([2.2735, 4.0, 8.0, 8.7614, 2.6096, 0.5, 3.4168, 1.818, 9.4528, 0.7887])
+X = np.repeat(nominal[:, None], N, axis=1)
+X[:4] += 0.01 * rng.standard_normal((4, N))
+for q in np.radians(np.linspace(0, 360, 100)):
+    t = (closed_form(nominal[:, None], q + 1e-6, {sides}) - closed_form(nominal[:, None], q - 1e-6, {sides}))[:, 0]
+    u = np.array([-t[1], t[0]]) / np.hypot(*t)
+    np.std(u @ closed_form(X, q, {sides}), ddof=1)
+"""
+
+
+def cpu_line() -> str:
+    """The CPU's vector extensions (numpy's view) and the level mechtol builds its step for."""
+    from mechtol.solver.kernels import _cpu_features, isa_level
+
+    f = _cpu_features()
+    ext = [x for x in ("SSE42", "AVX", "AVX2", "FMA3", "AVX512F", "AVX512_SKX") if f.get(x)]
+    return f"CPU vector extensions: {' '.join(ext) or 'none known'}; mechtol's step built for {isa_level() or 'the default'}"
+
+
+def targets(n_pairs: int = 5) -> list:
+    """The speed targets of issue 31, each a ratio of A against B alternated n_pairs times (median)."""
+    N = 200_000
+    model = mechtol.load(PROBLEM)
+    ref = mechtol.solve(model, at={"theta6": 120})
+    theta6 = math.radians(120)
+    monte_carlo(ref, samples=20_000)
+    sides = min(((a, b) for a in (1, -1) for b in (1, -1)),
+                key=lambda s: np.abs(closed_form(ref.X[:, None], theta6, s)[:, 0] - ref.y).max())
+    nominal = np.array([2.2735, 4.0, 8.0, 8.7614, 2.6096, 0.5, 3.4168, 1.818, 9.4528, 0.7887])
+
+    def closed_form_mc():
+        rng = np.random.default_rng(1)
+        X = np.repeat(nominal[:, None], N, axis=1)
+        X[:4] += 0.01 * rng.standard_normal((4, N))
+        closed_form(X, theta6, sides)
+    r_mc, t_mc, t_cf = pairs(lambda: monte_carlo(ref, samples=N, seed=1), closed_form_mc, n_pairs)
+    X = sample(model, N, seed=0)
+    r_solve, t_solve, t_cfs = pairs(lambda: solve_many(ref, X), lambda: closed_form(X, theta6, sides), n_pairs)
+    few = X[:, :2000]
+
+    def fsolve_loop():
+        for k in range(few.shape[1]):
+            fsolve(residual, ref.U, args=(few[:, k], theta6), xtol=1e-12)
+    r_fs, t_fs, t_mc_few = pairs(fsolve_loop, lambda: monte_carlo(ref, samples=N, seed=1), max(3, n_pairs // 2))
+    r_fs *= N / few.shape[1]                    # per sample: the loop ran 2,000 of the 200,000
+    big = 5 * 10**6
+    here = str(Path(__file__).resolve().parent)
+    r_an, t_an, t_sc = pairs(_command([MECHTOL, "analyze", str(PROBLEM), "--at", "theta6=120", "--method", "mc",
+                                       "--samples", str(big), "--json", "--quiet"]),
+                             _command([sys.executable, "-c", CLOSED_FORM_SCRIPT.format(here=here, samples=big,
+                                                                                       sides=tuple(sides))]), n_pairs)
+    r_sw, t_sw, t_cy = pairs(_command([MECHTOL, "sweep", str(PROBLEM), "--samples", "100000", "--check-positions", "100",
+                                       "--json", "--quiet"]),
+                             _command([sys.executable, "-c", CYCLE_SCRIPT.format(here=here, samples=100_000,
+                                                                                 sides=tuple(sides))]), n_pairs)
+    with tempfile.TemporaryDirectory() as tmp:
+        classic = Path(tmp) / "clutch_classic.toml"
+        classic.write_text(CLUTCH.read_text().replace("nominal = 27.906", "nominal = 27.645"))
+        cmd = [MECHTOL, "analyze", "--method", "mc", "--samples", str(10**6), "--json", "--quiet"]
+        r_cl, t_edge, t_classic = pairs(_command([*cmd[:2], str(CLUTCH), *cmd[2:]]),
+                                        _command([*cmd[:2], str(classic), *cmd[2:]]), n_pairs)
+    return [
+        ("Monte Carlo in process (draw, solve, statistics) vs the numpy closed form (draw, solve), 2x10^5",
+         r_mc, "<= 1.3x", f"{t_mc * 1e3:.0f} ms against {t_cf * 1e3:.0f} ms"),
+        ("mechtol analyze --method mc, 5x10^6, whole process, vs the numpy closed-form script", r_an, "<= 1.3x",
+         f"{t_an:.2f} s against {t_sc:.2f} s"),
+        ("mechtol sweep --samples 100000 --check-positions 100 vs the closed form over the cycle, as processes",
+         r_sw, "<= 1.6x", f"{t_sw:.2f} s against {t_cy:.2f} s"),
+        ("clutch.toml, 16 % failing, vs the classic clutch, 10^6 samples each, whole process", r_cl, "<= 2x",
+         f"{t_edge:.2f} s against {t_classic:.2f} s"),
+        ("a loop of fsolve (per sample) vs mechtol's Monte Carlo", r_fs, ">= 400x",
+         f"fsolve {t_fs / few.shape[1] * 1e6:.1f} us a sample, mechtol {t_mc_few / N * 1e9:.0f} ns"),
+        ("the solve alone vs the closed form's solve, 2x10^5", r_solve, "aim: 1x",
+         f"{t_solve * 1e3:.1f} ms against {t_cfs * 1e3:.1f} ms"),
+    ]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
                     help="10^7 instead of 10^8 samples for the memory row; fewer chain sizes")
+    ap.add_argument("--targets", action="store_true", help="only the speed targets (issue 31)")
     args = ap.parse_args(argv)
+    print(f"mechtol {mechtol.__version__}, Python {platform.python_version()}, {platform.machine()}, "
+          f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
+    print(cpu_line())
+    print("targets: each a ratio of A against B, alternated (A B A B ...), the median of the pairs")
+    rows = targets()
+    w = max(len(r[0]) for r in rows)
+    for name, ratio, target, note in rows:
+        print(f"{name:<{w}}  {ratio:8.2f}x  target {target:<9} {note}")
+    print()
+    if args.targets:
+        return
     N = 100_000
     model = mechtol.load(PROBLEM)
     ref = mechtol.solve(model, at={"theta6": 120})

@@ -78,6 +78,8 @@ def test_architecture_names_every_module():
         parts = path.relative_to(package).with_suffix("").parts
         if parts[-1] in ("__init__", "__main__"):
             continue
+        if not (path.parent / "__init__.py").exists():    # data shipped inside (problems/data)
+            continue
         unit, name = parts[0], parts[-1]
         if unit not in units or (units[unit] and name not in units[unit]):
             missing.append("/".join(parts) + ".py")

@@ -17,10 +17,37 @@ def fourbar(problems):
     return mechtol.load(problems / "fourbar_fig41.toml")
 
 
-def test_compiled_equals_interpreted(fourbar, tmp_path, monkeypatch):
+def test_the_vectorised_step_equals_the_interpreted_one(fourbar, tmp_path, monkeypatch):
+    # the step vectorised across samples (libmvec's sin and cos, a few ULP from libm's) against CasADi's
+    # interpreter: round-off apart, 1e-12 relative (the check row's residuals are round-off themselves)
     monkeypatch.setenv("MECHTOL_CACHE_DIR", str(tmp_path))
     if batch_module.compiler() is None:
         pytest.skip("no C compiler on this machine")
+    c, ref = fourbar.compiled, mechtol.solve(fourbar)
+    X = sample(fourbar, 3 * BLOCK + 5, seed=1)
+    R = Reference.of(ref)
+    U0 = np.asfortranarray(R.predict(X))
+    vector = BatchSolver(c)
+    U1, y1, h1 = vector(X, R.q, U0, U0, R.U, R.scale)
+    assert vector._vector_step, "the vectorised path was not taken"
+    assert len(list(tmp_path.glob("*_simd_*.so"))) == 1 and len(list(tmp_path.glob("*_simd_*.sha256"))) == 1
+    monkeypatch.setenv("MECHTOL_COMPILE", "0")
+    U2, y2, h2 = BatchSolver(c)(X, R.q, U0, U0, R.U, R.scale)
+    assert U1 == pytest.approx(U2, rel=1e-12, abs=0) and y1 == pytest.approx(y2, rel=1e-12, abs=0)
+    assert np.array_equal(h1[3], h2[3]) and np.isfinite(h1[2]).all()
+    monkeypatch.delenv("MECHTOL_COMPILE")
+    # a column's numbers do not depend on the other columns of its call, nor on where it sits in it
+    part = BatchSolver(c)(X[:, 7:20], R.q, U0[:, 7:20], U0[:, 7:20], R.U, R.scale)
+    assert np.array_equal(part[0], U1[:, 7:20]) and np.array_equal(part[1], y1[:, 7:20])
+
+
+def test_the_scalar_compiled_step_is_the_interpreted_one(fourbar, tmp_path, monkeypatch):
+    # where no vectorised code can be had, CasADi's own C (one column per call) serves: bit for bit
+    # the interpreter's (-ffp-contract=off, libm's functions)
+    monkeypatch.setenv("MECHTOL_CACHE_DIR", str(tmp_path))
+    if batch_module.compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    monkeypatch.setattr(batch_module.VectorStep, "build", classmethod(lambda cls, step, threads: None))
     c, ref = fourbar.compiled, mechtol.solve(fourbar)
     X = sample(fourbar, 3 * BLOCK, seed=1)
     R = Reference.of(ref)
@@ -28,25 +55,17 @@ def test_compiled_equals_interpreted(fourbar, tmp_path, monkeypatch):
     compiled = BatchSolver(c)
     U1, y1, h1 = compiled(X, R.q, U0, U0, R.U, R.scale)
     assert compiled._library, "the compiled path was not taken"
-    assert len(list(tmp_path.glob("*.so"))) == 1          # cached on disk
     monkeypatch.setenv("MECHTOL_COMPILE", "0")
-    interpreted = BatchSolver(c)
-    U2, y2, h2 = interpreted(X, R.q, U0, U0, R.U, R.scale)
-    assert interpreted._library is False
-    # -ffp-contract=off: the same arithmetic, bit for bit
+    U2, y2, h2 = BatchSolver(c)(X, R.q, U0, U0, R.U, R.scale)
     assert np.array_equal(U1, U2) and np.array_equal(y1, y2) and np.array_equal(h1, h2)
-    monkeypatch.delenv("MECHTOL_COMPILE")
-    again = BatchSolver(c)
-    again(X, R.q, U0, U0, R.U, R.scale)
-    assert again._library and len(list(tmp_path.glob("*.so"))) == 1   # the cache was reused, not rebuilt
-    small = again(X[:, :100], R.q, U0[:, :100], U0[:, :100], R.U, R.scale)   # once compiled, every size
-    assert np.array_equal(small[1], y1[:, :100])
 
 
 def test_no_compiler_falls_back_with_one_notice(fourbar, monkeypatch, caplog):
+    from mechtol.solver import kernels
+
     monkeypatch.setenv("MECHTOL_COMPILE", "0")
-    monkeypatch.setattr(batch_module, "_NOTICE", [])
-    with caplog.at_level(logging.WARNING, logger="mechtol.solver.batch"):
+    monkeypatch.setattr(kernels, "_NOTICE", [])
+    with caplog.at_level(logging.WARNING, logger="mechtol.solver.kernels"):
         a = monte_carlo(fourbar, samples=2 * BLOCK, seed=2)
         b = monte_carlo(fourbar, samples=2 * BLOCK, seed=2)
     notices = [r for r in caplog.records if "no C compiler" in r.getMessage()]

@@ -318,7 +318,8 @@ def _solve_items(context: _Context, items) -> list:
     c = model.compiled
     u = [_normals_block(model, seq, n, context.plans[0].design) for _, _, seq, n in items]
     X = [_parameters(model, uj, n) for uj, (*_, n) in zip(u, items)]
-    results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)],
+    drawn = np.concatenate([c.varied, *[list(b.columns) for b in c.blocks]]).astype(int)
+    results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)], drawn=drawn,
                             retry=context.plans[0].retry)
     return [_block(context.refs[j], context.plans[j], r, Xj, uj)
             for (j, *_), r, Xj, uj in zip(items, results, X, u)]
@@ -416,6 +417,12 @@ class _Boundary:
     s_max: float
 
     @classmethod
+    def none(cls, c) -> _Boundary:
+        """No sample stuck."""
+        k = c.varied.size
+        return cls(0, np.zeros(k), np.zeros(k), np.zeros(k), 0.0, math.inf, -math.inf)
+
+    @classmethod
     def of(cls, c, ref_X, X, reached) -> _Boundary:
         """Of the columns X whose continuation stopped at the fractions ``reached`` (not NaN)."""
         stuck = ~np.isnan(reached)
@@ -486,20 +493,25 @@ def _block(ref, plan: _Plan, result, X, u=None) -> _Stats:
     """The running statistics of one block's solved columns (``result`` of the columns ``X``)."""
     c = ref.compiled
     ok = result.ok
-    y = (result.y if ok.all() else result.y[:, ok]).T / c.y_scale      # (solved, n_outputs)
-    k = len(y)
-    mean = y.mean(axis=0) if k else np.zeros(len(plan.nominal))
-    d = y - mean
-    M2 = d.T @ d
+    every = bool(ok.all())
+    # one contiguous row per output: every pass below runs along memory (the solver's arrays are
+    # column-major, one sample's outputs together)
+    y = np.ascontiguousarray(result.y if every else result.y[:, ok]) / c.y_scale[:, None]   # (n_outputs, solved)
+    k = y.shape[1]
+    mean = y.mean(axis=1) if k else np.zeros(len(plan.nominal))
+    d = y - mean[:, None]
+    M2 = d @ d.T
     d2 = d * d                       # products, not d**3 and d**4: numpy's pow is 2x slower
-    M3, M4 = (d2 * d).sum(axis=0), (d2 * d2).sum(axis=0)
+    M3, M4 = (d2 * d).sum(axis=1), (d2 * d2).sum(axis=1)
     inverse = plan.inverse
     inside = np.zeros(len(plan.levels), dtype=np.int64)
     if inverse is not None and k:
-        e = y[:, plan.idx] - plan.nominal[plan.idx]
-        m2 = np.einsum("ki,ij,kj->k", e, inverse, e)
+        e = y[plan.idx] - plan.nominal[plan.idx][:, None]
+        m2 = np.sum(e * (inverse @ e), axis=0)
         inside = np.array([np.count_nonzero(m2 <= lv * lv) for lv in plan.levels], dtype=np.int64)
-    hist = [None if edges is None else _histogram(y[:, j], edges) for j, edges in enumerate(plan.edges)]
-    kept = [(u if ok.all() else u[:, ok]).T] if plan.keep and u is not None else []
-    return _Stats(k, mean, M2, M3, M4, inside, hist, result.failed(), dict(result.retried), [y] if plan.keep else [],
-                  _Boundary.of(c, ref.X, X, result.reached), kept)
+    hist = [None if edges is None else _histogram(y[j], edges) for j, edges in enumerate(plan.edges)]
+    kept = [(u if every else u[:, ok]).T] if plan.keep and u is not None else []
+    failed = result.failed()
+    boundary = _Boundary.of(c, ref.X, X, result.reached) if failed.get("no_assembly") else _Boundary.none(c)
+    return _Stats(k, mean, M2, M3, M4, inside, hist, failed, dict(result.retried), [y.T] if plan.keep else [],
+                  boundary, kept)

@@ -3,7 +3,9 @@
 ``mechtol reproduce`` regenerates its files byte for byte on the same platform. Elsewhere
 the last digits may differ: OpenBLAS picks its kernels by CPU (AVX2, AVX-512, ...), and
 numpy dispatches its vector loops by CPU as well, so a dot product may sum in another
-order. Quantities that are exact to rounding then agree to ~1e-12; those that stop at a
+order; and mechtol's batch solver builds its vectorised step for the CPU's x86-64 level (its
+sin and cos from glibc's libmvec differ between levels by an ULP or so). Quantities that are
+exact to rounding then agree to ~1e-12; those that stop at a
 solver's tolerance (the FE equilibrium, an IPOPT optimum) to ~1e-7; and finite differences
 with steps near the rounding limit (Table 5.2's 0.001 um column) are noise by design.
 :func:`environment` records what produced a folder of results, so such a difference can
@@ -38,7 +40,17 @@ def environment() -> dict:
         "versions": {name: _version(name) for name in PACKAGES},
         "numpy_cpu_features": _numpy_features(),
         "blas": {name: _blas(name) for name in ("numpy", "scipy")},
+        "batch_step": _batch_step(),
     }
+
+
+def _batch_step() -> dict:
+    """How mechtol's batch solver runs its step here: vectorised for an x86-64 level (``MECHTOL_ISA``
+    fixes it) by which compiler, or the scalar path."""
+    from ..solver.kernels import compiler, compiler_version, isa_level
+
+    cc = compiler()
+    return {"compiler": None if cc is None else compiler_version(cc), "isa": isa_level() if cc else None}
 
 
 def _version(name: str) -> str | None:

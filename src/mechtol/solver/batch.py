@@ -44,12 +44,9 @@ Examples
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import math
 import os
-import shutil
-import subprocess
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -60,6 +57,7 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from ..solver_options import cache_dir
+from .kernels import WIDTH, VectorStep, cached_library, compiler
 from .newton import RTOL, linearize, singular_error
 
 __all__ = ["BatchSolver", "BatchResult", "Reference", "batch_solver", "solve_many", "solve_stacked", "STATUS",
@@ -103,57 +101,19 @@ CFLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC", "-ffp-contract=off")
 #: unknowns up to this many: the Newton step's linear solve is written out in the graph (symbolic
 #: QR, straight-line code); more: CasADi's sparse QR
 INLINE_SOLVE = 16
-_NOTICE = []
-
-
-def compiler() -> str | None:
-    """The C compiler to use ($MECHTOL_CC, else cc or gcc on the PATH), or None.
-
-    ``MECHTOL_COMPILE=0`` turns compilation off (the interpreted path is used).
-    """
-    if os.environ.get("MECHTOL_COMPILE", "1") == "0":
-        return None
-    for name in (os.environ.get("MECHTOL_CC"), "cc", "gcc"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
 
 
 def _build_library(function: casadi.Function) -> casadi.Function | None:
-    """``function`` as generated C, compiled once and cached on disk by the code's content.
-
-    Returns the compiled Function (casadi.external), or None (with a one-line notice
-    the first time) when no compiler is available or compiling fails.
-    """
-    cc = compiler()
-    if cc is None:
-        if not _NOTICE:
-            _NOTICE.append(True)
-            logger.warning("no C compiler found (or MECHTOL_COMPILE=0): batched solves run interpreted, "
-                           "about 3x slower")
-        return None
+    """``function`` as generated C, compiled once and cached on disk by the code's content
+    (:func:`mechtol.solver.kernels.cached_library`: checked before it is loaded), or None."""
     with tempfile.TemporaryDirectory() as tmp:
         name = function.name()
         generator = casadi.CodeGenerator(f"{name}.c", {"with_header": False})
         generator.add(function)
         generator.generate(tmp + os.sep)
-        source = Path(tmp) / f"{name}.c"
-        code = source.read_bytes()
-        key = hashlib.sha256(code + " ".join((cc, *CFLAGS, casadi.__version__)).encode()).hexdigest()[:24]
-        folder = cache_dir()
-        library = folder / f"{name}_{key}.so"
-        if not library.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            partial = folder / f".{library.name}.{os.getpid()}.tmp"
-            try:
-                subprocess.run([cc, *CFLAGS, "-o", str(partial), str(source), "-lm"], check=True,
-                               capture_output=True, timeout=600)
-                os.replace(partial, library)       # atomic: another process may be writing the same
-            except (OSError, subprocess.SubprocessError) as err:
-                partial.unlink(missing_ok=True)
-                logger.warning("compiling the batch solver failed (%s): running interpreted", err)
-                return None
-    return casadi.external(name, str(library))
+        code = (Path(tmp) / f"{name}.c").read_bytes()
+    library = cached_library(name, code, CFLAGS)
+    return None if library is None else casadi.external(name, str(library))
 
 
 class BatchSolver:
@@ -188,6 +148,35 @@ class BatchSolver:
         self._library: casadi.Function | bool | None = None   # None: not tried yet; False: unavailable
         self._step = _step_function(compiled)
         self._evaluators: dict = {}
+        self._vector_step: VectorStep | bool | None = None    # None: not tried yet; False: unavailable
+
+    def _vector(self) -> VectorStep | None:
+        """The vectorised step (:mod:`mechtol.solver.kernels`), built or loaded on first use; None
+        where it cannot be had (the scalar paths serve)."""
+        if self._vector_step is None:
+            built = VectorStep.build(self._step, self.threads) if self._step.is_a("SXFunction") else None
+            self._vector_step = built or False
+        return self._vector_step or None
+
+    def _vector_call(self, vector, columns, shared, N):
+        """The step over N columns by the vectorised code: padded to whole blocks with a valid column,
+        so that every column goes through the same vector code wherever it sits."""
+        n = -(-N // WIDTH) * WIDTH
+        ins = []
+        for src, one in zip(columns, shared):
+            a = np.asarray(src, dtype=float)
+            if one:
+                ins.append(np.ascontiguousarray(a))
+            elif n == N and a.flags.f_contiguous:
+                ins.append(a)
+            else:
+                b = np.empty((a.shape[0], n), order="F")
+                b[:, :N] = a
+                b[:, N:] = a[:, :1]
+                ins.append(b)
+        outs = [np.empty((self._step.size1_out(k), n), order="F") for k in range(self._step.n_out())]
+        vector(n, ins, outs)
+        return tuple(o[:, :N] for o in outs)
 
     def _compiled_group(self):
         """The compiled step of GROUP columns (built or loaded on first use), or None."""
@@ -231,6 +220,13 @@ class BatchSolver:
         N = X.shape[1]
         columns = [X, q, U, U_pred, U_ref, scale]
         shared = [np.ndim(a) == 1 for a in columns]
+        # every call runs vectorised where that code can be had (built once per model, ~0.3 s for the
+        # four-bar, then cached on disk; shared inputs by a zero stride): a column's numbers never depend on the other
+        # columns of its call, nor on the calls before it; else the scalar step, compiled or not
+        if N and compiler() is not None:
+            vector = self._vector()
+            if vector is not None:
+                return self._vector_call(vector, columns, shared, N)
         compiled = self._library is not False and (self._library is not None or N >= COMPILE_THRESHOLD) \
             and self._compiled_group() is not None
         results = [np.empty((self._step.size1_out(k), N), order="F") for k in range(self._step.n_out())]
@@ -347,9 +343,12 @@ class Reference:
         size = np.maximum(lin.size.ravel(), spread.ravel())
         return cls(solution.X, solution.U, solution.q, dU_dX, 1.0 / (size + 1e-300))
 
-    def predict(self, X: np.ndarray) -> np.ndarray:
-        """The linear prediction U_ref + dU/dX (X - X_ref) of every column of X."""
-        return self.U[:, None] + self.dU_dX @ (X - self.X[:, None])
+    def predict(self, X: np.ndarray, rows=None) -> np.ndarray:
+        """The linear prediction U_ref + dU/dX (X - X_ref) of every column of X; ``rows``: the only rows
+        of X that differ from X_ref (Monte Carlo's drawn parameters), the others left out of the product."""
+        if rows is None:
+            return self.U[:, None] + self.dU_dX @ (X - self.X[:, None])
+        return self.U[:, None] + self.dU_dX[:, rows] @ (X[rows] - self.X[rows, None])
 
 
 @dataclass(frozen=True)
@@ -395,20 +394,25 @@ def solve_many(reference, X: np.ndarray, *legacy, retry: bool = True, tol: float
 
 
 def solve_stacked(c, parts: Sequence[tuple[Reference, np.ndarray]], *, retry: bool = True,
-                  tol: float = RTOL) -> list[BatchResult]:
+                  tol: float = RTOL, drawn=None) -> list[BatchResult]:
     """Solve the columns of several references in the same batched calls: one BatchResult per part.
 
-    ``parts`` pairs a :class:`Reference` (a position) with its columns X (n_parameters x N_part).
+    ``parts`` pairs a :class:`Reference` (a position) with its columns X (n_parameters x N_part);
+    ``drawn``: the only rows of X that differ from the references' (Monte Carlo's: ``c.varied`` and the
+    blocks' columns), which the linear prediction then takes alone.
     """
     solver = batch_solver(c)
     sizes = [np.shape(X)[1] for _, X in parts]
     N = sum(sizes)
-    X = np.empty((c.X.shape[0], N), order="F")
+    single = len(parts) == 1 and isinstance(parts[0][1], np.ndarray) and parts[0][1].dtype == float \
+        and parts[0][1].flags.f_contiguous
+    X = parts[0][1] if single else np.empty((c.X.shape[0], N), order="F")      # one part: read in place
     U_lin = np.empty((c.U.shape[0], N), order="F")
     bounds = np.cumsum([0, *sizes])
     for (ref, Xp), start, stop in zip(parts, bounds[:-1], bounds[1:]):
-        X[:, start:stop] = Xp
-        U_lin[:, start:stop] = ref.predict(X[:, start:stop])
+        if not single:
+            X[:, start:stop] = Xp
+        U_lin[:, start:stop] = ref.predict(X[:, start:stop], drawn)
     refs = [ref for ref, _ in parts]
     # a reference vector the same for every part is shared by every column (a sweep's design)
     X_ref, U_ref, q, scale = (_per_column(refs, field, sizes, bounds) for field in ("X", "U", "q", "scale"))

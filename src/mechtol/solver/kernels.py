@@ -1,0 +1,268 @@
+"""The batch solver's compiled code: the Newton step vectorised across samples, and a cache that stays safe.
+
+**The vectorised step.** The per-column step of :mod:`mechtol.solver.batch` is an SX graph: CasADi
+generates it as straight-line scalar C (one column per call). :func:`vector_source` rewrites that code
+so that the sample index is innermost: each block of :data:`WIDTH` columns is moved from the solver's
+column-major arrays into local rows, the graph is evaluated over the block in one loop that the C
+compiler vectorises (``#pragma omp simd``: sin, cos, exp ... from glibc's libmvec through their
+``declare simd`` variants), and the results are moved back. Every column goes through the same vector
+code wherever it sits in a call (the solver pads a call to a whole number of blocks: no scalar
+remainder loop), so results do not depend on how the work is split. C99's fmax is written with
+compares so that it vectorises with its NaN rule intact; nothing else changes the arithmetic
+(``-ffp-contract=off``: no fused multiply-adds). libmvec's functions are within a few ULP of libm's,
+so the results agree with the interpreted and the scalar compiled paths to round-off, not bit for bit.
+
+The code is built for the CPU's x86-64 instruction-set level, chosen at run time (:func:`isa_level`:
+v4 with AVX-512, v3 with AVX2 and FMA, v2; ``$MECHTOL_ISA`` fixes it), never ``-march=native``.
+
+**The cache.** A library is kept in :func:`mechtol.solver_options.cache_dir` under a key of its source,
+the compiler and its version, the flags and the instruction-set level (a cache shared between machines,
+a home folder on a cluster's network disk, never loads code the CPU cannot run), written by atomic
+rename, and beside it the SHA-256 of its bytes. Before loading, the bytes are checked against it: a
+library cut short or damaged (which would take the process down) is rebuilt, with a one-line notice,
+or, where it cannot be, the caller runs interpreted.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import ctypes
+import hashlib
+import logging
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi
+import numpy as np
+
+from ..solver_options import cache_dir
+
+__all__ = ["WIDTH", "isa_level", "compiler", "compiler_version", "cached_library", "vector_source", "VectorStep",
+           "MATH"]
+
+logger = logging.getLogger(__name__)
+
+#: columns a block of the vectorised step holds (8 doubles: one AVX-512 vector, two AVX2 ones)
+WIDTH = 8
+#: the math functions given their SIMD variants (glibc's libmvec), by number of arguments
+MATH = {1: ("sin", "cos", "tan", "exp", "log", "asin", "acos", "atan", "sinh", "cosh", "tanh", "erf", "log1p",
+            "expm1"), 2: ("pow", "atan2", "fmod")}
+#: calls of fewer columns run on one thread (handing a call to the pool costs ~0.1 ms)
+THREADED = 4096
+#: flags of the vectorised step (besides -march): -fno-math-errno and -fno-trapping-math let sqrt,
+#: floor and the compares vectorise (no errno, no trap is ever asked for); -fno-builtin-sin/cos keep
+#: the compiler from merging sin and cos into a sincos that has no SIMD variant
+VECTOR_FLAGS = ("-O3", "-fopenmp-simd", "-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math",
+                "-fno-builtin-sin", "-fno-builtin-cos", "-shared", "-fPIC")
+#: x86-64 levels and the CPU features (numpy's names) each needs
+LEVELS = (("x86-64-v4", ("AVX512F", "AVX512BW", "AVX512CD", "AVX512DQ", "AVX512VL")),
+          ("x86-64-v3", ("AVX", "AVX2", "BMI", "BMI2", "F16C", "FMA3", "LZCNT", "MOVBE")),
+          ("x86-64-v2", ("SSE3", "SSSE3", "SSE41", "SSE42", "POPCNT", "CX16")))
+_NOTICE: list = []
+_VERSIONS: dict = {}
+
+
+def _cpu_features() -> dict:
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__
+    except ImportError:                    # numpy 1.x
+        from numpy.core._multiarray_umath import __cpu_features__
+    return dict(__cpu_features__)
+
+
+def isa_level() -> str | None:
+    """The x86-64 level the vectorised code is built for: ``$MECHTOL_ISA`` if set, else the highest
+    this CPU runs (None off x86-64: the code is built for the compiler's default target)."""
+    if os.environ.get("MECHTOL_ISA"):
+        return os.environ["MECHTOL_ISA"]
+    if not re.fullmatch(r"x86_64|AMD64", os.uname().machine if hasattr(os, "uname") else ""):
+        return None
+    features = _cpu_features()
+    for level, needs in LEVELS:
+        if all(features.get(f) for f in needs):
+            return level
+    return None
+
+
+def compiler() -> str | None:
+    """The C compiler to use ($MECHTOL_CC, else cc or gcc on the PATH), or None.
+
+    ``MECHTOL_COMPILE=0`` turns compilation off (the interpreted path is used).
+    """
+    if os.environ.get("MECHTOL_COMPILE", "1") == "0":
+        return None
+    for name in (os.environ.get("MECHTOL_CC"), "cc", "gcc"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def compiler_version(cc: str) -> str:
+    """The first line of ``cc --version`` (part of every cache key), once per compiler."""
+    if cc not in _VERSIONS:
+        try:
+            out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=60).stdout
+        except (OSError, subprocess.SubprocessError):
+            out = ""
+        _VERSIONS[cc] = out.splitlines()[0] if out else "unknown"
+    return _VERSIONS[cc]
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def cached_library(name: str, source: bytes, flags: tuple, libs: tuple = ("-lm",)) -> Path | None:
+    """The shared library of C ``source``, compiled with ``flags`` once and kept in the cache.
+
+    The key covers the source, the compiler and its version, the flags (the instruction-set level
+    among them) and casadi's version. A library whose bytes do not match the SHA-256 kept beside
+    it is damaged: it is rebuilt (a one-line notice says so). None, with a notice the first time,
+    where there is no compiler or compiling fails: the caller runs interpreted.
+    """
+    cc = compiler()
+    if cc is None:
+        if not _NOTICE:
+            _NOTICE.append(True)
+            logger.warning("no C compiler found (or MECHTOL_COMPILE=0): batched solves run interpreted, "
+                           "several times slower")
+        return None
+    key = hashlib.sha256(source + "\0".join((cc, compiler_version(cc), *flags, *libs,
+                                              casadi.__version__)).encode()).hexdigest()[:24]
+    folder = cache_dir()
+    library, checksum = folder / f"{name}_{key}.so", folder / f"{name}_{key}.sha256"
+    if library.exists():
+        try:
+            if checksum.read_text().strip() == _digest(library):
+                return library
+        except OSError:
+            pass
+        logger.warning("the cached solver %s was damaged (its bytes do not match their checksum): rebuilt", library)
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / f"{name}.c"
+        src.write_bytes(source)
+        partial = folder / f".{library.name}.{os.getpid()}.tmp"
+        try:
+            subprocess.run([cc, *flags, "-o", str(partial), str(src), *libs], check=True, capture_output=True,
+                           timeout=600)
+            digest = _digest(partial)
+            part_sum = folder / f".{checksum.name}.{os.getpid()}.tmp"
+            part_sum.write_text(digest)
+            os.replace(partial, library)        # atomic: another process may be writing the same
+            os.replace(part_sum, checksum)
+        except (OSError, subprocess.SubprocessError) as err:
+            partial.unlink(missing_ok=True)
+            logger.debug("compiling %s failed: %s", name, err)
+            return None
+    return library
+
+
+def vector_source(step: casadi.Function, name: str = "mechtol_step") -> bytes | None:
+    """C of ``step`` (an SX Function of column vectors) over many columns at once, the sample index
+    innermost (module docstring). Each input comes with its column stride: its rows, or 0 for one
+    vector shared by every column, read into the block's local rows the same way, so that the
+    arithmetic is the same code whichever inputs are shared (none is hoisted out of the loop and
+    computed by the scalar libm). None where CasADi's code is not the straight-line kind this
+    rewrites (the caller keeps its scalar code)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        generator = casadi.CodeGenerator("step.c", {"with_header": False})
+        generator.add(step)
+        generator.generate(tmp + os.sep)
+        src = (Path(tmp) / "step.c").read_text()
+    start = src.find("static int casadi_f0(")
+    end = src.find("  return 0;\n}", start)
+    if start < 0 or end < 0 or src.count("static int casadi_f") != 1:
+        return None
+    head = src[:start]
+    head = head[:head.index("/* Configuration")] if "/* Configuration" in head else head
+    body = src[src.index("{", start) + 1:end]
+    head = re.sub(r"^casadi_real (casadi_\w+\()", r"static inline casadi_real \1", head, flags=re.M)
+    # C99's fmax and fmin (the number of the two where one is NaN) with compares, which vectorise
+    head = head.replace("return fmax(x, y);", "double m = x > y ? x : y; m = y != y ? x : m; return x != x ? y : m;")
+    head = head.replace("return fmin(x, y);", "double m = x < y ? x : y; m = y != y ? x : m; return x != x ? y : m;")
+    rows_in = [step.nnz_in(k) for k in range(step.n_in())]
+    rows_out = [step.nnz_out(k) for k in range(step.n_out())]
+
+    body = re.sub(r"arg\[(\d+)\]\s*\?\s*arg\[\1\]\[(\d+)\]\s*:\s*0", r"t\1[\2][j]", body)
+    body = re.sub(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=", lambda m: f"o{m.group(1)}[{m.group(2)}][j]=", body)
+    if re.search(r"\barg\[|\bres\[|\bw\[|\biw\[|\bcasadi_f\d", body):
+        return None
+    simd = "".join(f"#pragma omp declare simd notinbranch\ndouble {fn}({', '.join(['double'] * n)}) "
+                   "__attribute__((const, nothrow));\n" for n, fns in MATH.items() for fn in fns)
+    ins = ", ".join(f"const double* restrict in{k}" for k in range(step.n_in()))
+    outs = ", ".join(f"double* restrict out{k}" for k in range(step.n_out()))
+    local = "".join(f"    double t{k}[{n}][{WIDTH}];\n" for k, n in enumerate(rows_in) if n)
+    local += "".join(f"    double o{k}[{n}][{WIDTH}];\n" for k, n in enumerate(rows_out) if n)
+    load = "".join(f"    for (long j = 0; j < {WIDTH}; j++) for (long r = 0; r < {n}; r++) "
+                   f"t{k}[r][j] = in{k}[(b + j) * stride[{k}] + r];\n" for k, n in enumerate(rows_in) if n)
+    store = "".join(f"    for (long j = 0; j < {WIDTH}; j++) for (long r = 0; r < {n}; r++) "
+                    f"out{k}[(b + j) * {n} + r] = o{k}[r][j];\n" for k, n in enumerate(rows_out) if n)
+    kernel = f"""
+/* the step for n columns (n a multiple of {WIDTH}), column-major in (input k's columns stride[k]
+   apart: its rows, or 0 where it is shared) and out: each block of {WIDTH} columns is moved into
+   local rows, computed with the sample innermost, and moved back */
+void {name}(long n, const long* stride, {ins}, {outs}) {{
+  for (long b = 0; b < n; b += {WIDTH}) {{
+{local}{load}    #pragma omp simd simdlen({WIDTH})
+    for (long j = 0; j < {WIDTH}; j++) {{
+{body}
+    }}
+{store}  }}
+}}
+"""
+    return (head.replace("#include <math.h>", "#include <math.h>\n" + simd, 1) + kernel).encode()
+
+
+class VectorStep:
+    """A vectorised step (:func:`vector_source`) loaded from its cached library, called over the
+    columns of column-major arrays in blocks of :data:`WIDTH`, split across ``threads`` (ctypes
+    releases the GIL). Made by :meth:`build`."""
+
+    def __init__(self, function, n_in: int, n_out: int, threads: int):
+        self.function = function
+        self.n_in, self.n_out = n_in, n_out
+        self.threads = threads
+        self._pool = concurrent.futures.ThreadPoolExecutor(threads) if threads > 1 else None
+
+    @classmethod
+    def build(cls, step: casadi.Function, threads: int) -> VectorStep | None:
+        """The vectorised ``step``, or None where it cannot be had (no compiler, no libmvec, code of
+        another kind, a failed build: the caller keeps its path)."""
+        source = vector_source(step)
+        if source is None:
+            return None
+        level = isa_level()
+        flags = (*VECTOR_FLAGS, *((f"-march={level}",) if level else ()))
+        library = cached_library(f"{step.name()}_simd", source, flags, ("-lmvec", "-lm"))
+        if library is None:
+            return None
+        try:
+            fn = ctypes.CDLL(str(library)).mechtol_step
+        except OSError as err:
+            logger.debug("loading %s failed: %s", library, err)
+            return None
+        fn.restype = None
+        fn.argtypes = [ctypes.c_long, ctypes.c_void_p] + [ctypes.c_void_p] * (step.n_in() + step.n_out())
+        return cls(fn, step.n_in(), step.n_out(), threads)
+
+    def __call__(self, n: int, inputs: list[np.ndarray], outputs: list[np.ndarray]) -> None:
+        """Evaluate n columns (a multiple of WIDTH); ``inputs`` column-major (rows x n) or shared vectors,
+        ``outputs`` column-major (rows x n), written in place."""
+        strides = np.array([a.shape[0] if a.ndim == 2 else 0 for a in inputs], dtype=np.int64)
+
+        def part(start, stop):
+            args = [a.ctypes.data + (start * a.shape[0] * 8 if a.ndim == 2 else 0) for a in inputs]
+            args += [a.ctypes.data + start * a.shape[0] * 8 for a in outputs]
+            self.function(stop - start, strides.ctypes.data, *args)
+        if self._pool is None or n < THREADED:
+            part(0, n)
+            return
+        cuts = [WIDTH * round(n / WIDTH * k / self.threads) for k in range(self.threads + 1)]
+        futures = [self._pool.submit(part, a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+        for f in futures:
+            f.result()

@@ -1,0 +1,72 @@
+"""The vectorised step's code and its cache (issue 31): safe on a damaged library, keyed by the machine.
+
+Each case runs Monte Carlo in fresh processes on a cache of its own (MECHTOL_CACHE_DIR), as a user's
+later runs would find it; the reference is the same run on an undamaged cache.
+"""
+
+import json
+import os
+import platform
+import subprocess
+import sys
+
+import pytest
+
+from mechtol.solver import kernels
+
+RUN = """
+import json, sys, mechtol
+m = mechtol.load(sys.argv[1]); mc = mechtol.monte_carlo(mechtol.solve(m), samples=20000, seed=3)
+print(json.dumps({"mean": mc.mean.tolist(), "std": mc.std.tolist(), "solved": mc.solved}))
+"""
+
+pytestmark = pytest.mark.skipif(kernels.compiler() is None, reason="no C compiler on this machine")
+
+
+def _run(problem, cache, **env):
+    out = subprocess.run([sys.executable, "-c", RUN, str(problem)], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "MECHTOL_CACHE_DIR": str(cache), **env})
+    assert out.returncode == 0, out.stderr          # never a bus error (exit 135) on a damaged cache
+    return json.loads(out.stdout), out.stderr
+
+
+def test_a_damaged_library_is_rebuilt(problems, tmp_path):
+    problem = problems / "fourbar_fig41.toml"
+    first, _ = _run(problem, tmp_path)
+    libraries = sorted(tmp_path.glob("*.so"))
+    assert libraries and all(p.with_suffix(".sha256").exists() for p in libraries)
+    for lib in libraries:                            # cut short, as an interrupted copy leaves it
+        lib.write_bytes(lib.read_bytes()[: lib.stat().st_size // 3])
+    again, err = _run(problem, tmp_path)
+    assert again == first                            # the same numbers as from the undamaged cache
+    assert "was damaged" in err and len([line for line in err.splitlines() if "was damaged" in line]) >= 1
+    for lib in libraries:                            # rebuilt whole, its checksum right again
+        assert lib.with_suffix(".sha256").read_text().strip() == kernels._digest(lib)
+    assert not list(tmp_path.glob(".*.tmp"))         # written by atomic rename only
+
+
+def test_a_library_without_its_checksum_is_not_loaded(problems, tmp_path):
+    problem = problems / "fourbar_fig41.toml"
+    first, _ = _run(problem, tmp_path)
+    for checksum in tmp_path.glob("*.sha256"):
+        checksum.unlink()
+    again, err = _run(problem, tmp_path)
+    assert again == first and "was damaged" in err
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="the x86-64 levels")
+def test_the_cache_key_covers_the_instruction_set_level(problems, tmp_path):
+    # code built for wider vectors never loads on a CPU without them: each level its own library
+    problem = problems / "fourbar_fig41.toml"
+    v2, _ = _run(problem, tmp_path, MECHTOL_ISA="x86-64-v2")
+    simd = set(tmp_path.glob("*_simd_*.so"))
+    level = kernels.isa_level()
+    assert level in {name for name, _ in kernels.LEVELS}
+    if level == "x86-64-v2":
+        pytest.skip("this CPU has nothing above x86-64-v2")
+    native, _ = _run(problem, tmp_path)
+    assert len(set(tmp_path.glob("*_simd_*.so")) - simd) == 1        # another library, beside the first
+    # the levels' sin and cos differ by an ULP or so: the answers agree to round-off
+    assert native["solved"] == v2["solved"]
+    assert native["mean"] == pytest.approx(v2["mean"], rel=1e-12)
+    assert native["std"] == pytest.approx(v2["std"], rel=1e-10)
