@@ -243,11 +243,24 @@ def test_the_import_graph_has_no_cycle():
             visit(m, [m])
 
 
+def _code_lines(text: str) -> int:
+    """The lines of a module that are not docstrings (its numpydoc sections do not make it hold more)."""
+    tree = ast.parse(text)
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) \
+                    and isinstance(first.value.value, str):
+                docs.update(range(first.lineno, first.end_lineno + 1))
+    return len(text.splitlines()) - len(docs)
+
+
 def test_no_module_outgrows_its_name():
-    # docs/architecture.md: no source module above about 600 lines
+    # docs/architecture.md: no source module above about 600 lines of code (docstrings aside)
     _, mods = _import_graph()
-    sizes = {m: len(f.read_text().splitlines()) for m, f in mods.items()}
-    assert max(sizes.values()) <= 620, sorted(sizes.items(), key=lambda kv: -kv[1])[:3]
+    sizes = {m: _code_lines(f.read_text()) for m, f in mods.items()}
+    assert max(sizes.values()) <= 600, sorted(sizes.items(), key=lambda kv: -kv[1])[:3]
 
 
 def test_importing_mechtol_leaves_matplotlib_alone():

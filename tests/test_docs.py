@@ -127,3 +127,29 @@ def test_the_tests_mirror_the_folders():
     tests = Path(__file__).resolve().parent
     kept = {p.name for p in tests.iterdir() if p.is_dir() and any(p.glob("test_*.py"))}
     assert kept == folders, (sorted(kept - folders), sorted(folders - kept))
+
+
+def _sections(doc: str) -> set:
+    """The numpydoc section headings of a docstring (a title underlined by dashes)."""
+    return set(re.findall(r"^(\w[\w ]*)\n-{3,}$", doc, re.M))
+
+
+def _exported():
+    import inspect
+    return [(name, getattr(mechtol, name)) for name in mechtol.__all__
+            if inspect.isclass(getattr(mechtol, name)) or inspect.isfunction(getattr(mechtol, name))]
+
+
+@pytest.mark.parametrize("name,obj", _exported(), ids=[n for n, _ in _exported()])
+def test_every_export_has_numpydoc_sections(name, obj):
+    # issue 32: each name mechtol exports documents its parameters (a class: its constructor's or
+    # its fields), a function what it returns, and each has an example that runs (not +SKIP)
+    import inspect
+    doc = inspect.getdoc(obj) or ""
+    sections = _sections(doc)
+    missing = [s for s in ("Parameters", "Examples") if s not in sections]
+    if inspect.isfunction(obj) and "Returns" not in sections:
+        missing.append("Returns")
+    assert not missing, f"mechtol.{name}'s docstring lacks {', '.join(missing)}"
+    examples = [e for t in doctest.DocTestFinder(recurse=False).find(obj, name) for e in t.examples]
+    assert any(not e.options.get(doctest.SKIP) for e in examples), f"mechtol.{name} has no runnable example"

@@ -3,7 +3,7 @@
 Every error a user can cause, by a problem file, by an argument out of range or
 by a mechanism that will not assemble, is a :class:`MechtolError`; the command
 line turns it into one line on stderr and exit status 2. Anything else that
-escapes is a bug in mechtol.
+escapes is a bug in mechtol. ::
 
     MechtolError
     ├── ProblemError        a problem description (file or Python API) is wrong
@@ -53,15 +53,62 @@ __all__ = [
 
 
 class MechtolError(Exception):
-    """Base class of every error mechtol raises on purpose."""
+    """Base class of every error mechtol raises on purpose.
+
+    Every error a user can cause, by a problem file, by an argument out of range or by a
+    mechanism that will not assemble, is a ``MechtolError``: catch it to handle them all. The
+    command line prints its message as one line on stderr (``mechtol: error: ...``) and exits
+    with status 2. Anything else that escapes is a bug in mechtol. mechtol raises the subclasses
+    below (and raises ``MechtolError`` itself only where none fits, e.g. a model with no input
+    asked for its driving input).
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, in the user's words; ``str(err)`` gives it back.
+
+    Notes
+    -----
+    The hierarchy::
+
+        MechtolError
+        ├── ProblemError        a problem description (file or Python API) is wrong
+        ├── ArgumentError       an argument of an analysis is out of its range
+        ├── AllocationError     specifications no tolerances within the process limits meet
+        └── SolveError          a nonlinear solve gave no trustworthy solution
+            ├── ConvergenceError
+            ├── AssemblyError
+            └── SingularError
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> issubclass(mechtol.ProblemError, mechtol.MechtolError)
+    True
+    >>> [issubclass(e, mechtol.SolveError) for e in (mechtol.ConvergenceError, mechtol.AssemblyError,
+    ...                                               mechtol.SingularError)]
+    [True, True, True]
+    >>> try:
+    ...     mechtol.loads("[paramters]")          # a misspelt table
+    ... except mechtol.MechtolError as err:
+    ...     print(type(err).__name__, "-", err)
+    ProblemError - <string>: unknown table [paramters] (known: ...) (did you mean 'parameters'?)
+    """
 
 
 class ProblemError(MechtolError, ValueError):
-    """A problem description (file or Python API) is wrong.
+    r"""A problem description (file or Python API) is wrong.
 
     The message names where: the file (``source``), the table and the key, and
     for expressions the offending token. Parts that are not known where the
     error is raised are filled in by :meth:`locate` on the way out.
+
+    mechtol raises it from :func:`mechtol.load` and :func:`mechtol.loads` for every fault of a
+    problem file (not TOML, an unknown table or key, a missing value, a value out of range, an
+    undeclared name in an expression), from the :class:`~mechtol.Model` builder methods as each
+    declaration is checked, when the model compiles, and from :func:`mechtol.solve` and
+    :func:`mechtol.sweep` for a name that is not declared, a guess of the wrong length or sweep
+    values that are not strictly monotonic. It is a ``ValueError`` too.
 
     Parameters
     ----------
@@ -75,6 +122,29 @@ class ProblemError(MechtolError, ValueError):
         The key inside the table, e.g. ``"r1"`` or ``"r1.tol"``.
     hint : str, optional
         A suggestion, e.g. ``"did you mean 'theta2'?"``.
+
+    Attributes
+    ----------
+    where : str
+        ``"[table] key"``, the parts that are known (``""`` if none).
+
+    Examples
+    --------
+    A misspelt key of a problem file, caught: its table, key and hint.
+
+    >>> import mechtol
+    >>> try:
+    ...     mechtol.loads("[parameters]\nr1 = { nominal = 1.0, tl = 0.1 }")
+    ... except mechtol.ProblemError as err:
+    ...     print(err.table, err.key, err.hint)
+    ...     print(err)
+    parameters r1.tl did you mean 'tol'?
+    <string>: [parameters] r1.tl: unknown key 'tl' (allowed: ...) (did you mean 'tol'?)
+
+    Made directly, its parts make up the message:
+
+    >>> print(mechtol.ProblemError("must be positive", source="a.toml", table="parameters", key="r1.tol"))
+    a.toml: [parameters] r1.tol: must be positive
     """
 
     def __init__(self, message, *, source=None, table=None, key=None, hint=None):
@@ -115,15 +185,97 @@ def _text(part):
 
 
 class ArgumentError(MechtolError, ValueError):
-    """An argument of an analysis is out of its range (samples < 1, an unknown objective ...)."""
+    """An argument of an analysis is out of its range (samples < 1, an unknown objective ...).
+
+    mechtol raises it when an analysis is called with an argument it cannot use: a sample count
+    below 1, a seed that is not a non-negative integer, an unknown sampling design, method,
+    objective or distribution, a probability outside its range, an object that is not a
+    :class:`~mechtol.Solution` (or :class:`~mechtol.Sweep`, or model) where one is expected, a
+    Solution given together with ``at=``; and for a command-line option that does not parse. The
+    problem itself may be fine: that is the difference from :class:`ProblemError`. It is a
+    ``ValueError`` too.
+
+    Parameters
+    ----------
+    message : str
+        Which argument, its value and the range it must lie in.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> try:
+    ...     mechtol.monte_carlo(mechtol.solve(m), samples=0, seed=1)
+    ... except mechtol.ArgumentError as err:
+    ...     print(err)
+    samples must be a positive integer, got 0
+    """
 
 
 class AllocationError(MechtolError):
-    """The specifications cannot be met within the process limits, or nothing is to be allocated."""
+    """The specifications cannot be met within the process limits, or nothing is to be allocated.
+
+    mechtol raises it from :func:`mechtol.allocate` before any optimisation runs: no parameter
+    has a cost model, no spec is declared or a named one is not, a spec cannot be met even with
+    every tolerance at its process minimum ``t_min``, or a spec does not fit the mechanism (a
+    ``normal`` spec whose point does not move ...). An IPOPT run that does not converge is a
+    :class:`SolveError` instead.
+
+    Parameters
+    ----------
+    message : str
+        Which spec (or declaration) and why, e.g. what the tightest tolerances reach.
+
+    Examples
+    --------
+    A gap a - b within 0.15 when each tolerance is at least 0.1: worst case 0.1 + 0.1 = 0.2.
+
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> _ = m.cost("a", t_min=0.1, t_max=1.0); _ = m.cost("b", t_min=0.1, t_max=1.0)
+    >>> _ = m.spec("fit", "worst_case", output="gap", limit=0.15)
+    >>> try:
+    ...     mechtol.allocate(m)
+    ... except mechtol.AllocationError as err:
+    ...     print(err)
+    spec 'fit' cannot be met: even with every tolerance at its process minimum (t_min) it reaches 0.2,
+    above its limit 0.15
+    """
 
 
 class SolveError(MechtolError, RuntimeError):
-    """A nonlinear solve did not give a trustworthy solution."""
+    """A nonlinear solve did not give a trustworthy solution.
+
+    The base of the errors of a position that cannot be had (:class:`ConvergenceError`,
+    :class:`AssemblyError`, :class:`SingularError`, and :class:`NonFiniteError` for a result
+    that is not a finite number): catch it to handle any of them. mechtol raises it itself
+    when an optimisation does not converge from any start (IPOPT in :func:`mechtol.optimize`,
+    :func:`mechtol.allocate`, the design), or :func:`mechtol.form` finds no design point. It is
+    a ``RuntimeError`` too.
+
+    Parameters
+    ----------
+    message : str
+        What did not converge, and where.
+
+    Examples
+    --------
+    An equation with no real solution: ``g = sqrt(a - 5)`` with a = 1.
+
+    >>> import mechtol
+    >>> m = mechtol.Model("no solution")
+    >>> _ = m.parameter("a", 1.0); _ = m.unknown("g", 1.0)
+    >>> _ = m.equation("g = sqrt(a - 5)"); _ = m.output("g", "g")
+    >>> try:
+    ...     mechtol.solve(m)
+    ... except mechtol.SolveError as err:
+    ...     print(type(err).__name__, isinstance(err, RuntimeError))
+    ConvergenceError True
+    """
 
 
 class NonFiniteError(SolveError):
@@ -144,10 +296,44 @@ class OutputError(MechtolError, OSError):
 class ConvergenceError(SolveError):
     """Newton did not bring the residual below tolerance.
 
+    mechtol raises it from :func:`mechtol.solve` (and so :func:`mechtol.sweep`, which starts
+    from a solve) when Newton, from the guesses, fails, returns a non-finite value or leaves a
+    scaled residual ``|h_i| / (size of the terms of h_i)`` above
+    :data:`mechtol.solver.newton.RTOL` (1e-9). The message names the equations with the largest
+    residuals and the unknowns most involved in them; a residual above 1e-3 is named a gap the
+    loops cannot close (a link too short to reach).
+
+    Parameters
+    ----------
+    message : str
+        What failed, where (the input values) and what to check.
+    worst : sequence of (str, float), optional
+        The equations with the largest scaled residuals, largest first (default: none).
+
     Attributes
     ----------
     worst : list of (str, float)
         The equations with the largest scaled residuals, largest first.
+
+    Examples
+    --------
+    A slider-crank whose coupler (r3 = 1) is too short to reach the slider line from a crank
+    r2 = 3 standing at 90 deg:
+
+    >>> import mechtol
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 3.0); _ = m.parameter("r3", 1.0)
+    >>> _ = m.input("theta2", 90, unit="deg")
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x")
+    >>> try:
+    ...     mechtol.solve(m)
+    ... except mechtol.ConvergenceError as err:
+    ...     print(sorted(name for name, _ in err.worst))
+    ...     print(err)
+    ['loop1.x', 'loop1.y']
+    the nominal solve did not converge at theta2 = 90 deg from the guesses: ... a gap the loops cannot
+    close (a link too short to reach)
     """
 
     def __init__(self, message, worst=()):
@@ -160,6 +346,43 @@ class AssemblyError(SolveError):
 
     Raised by a sweep that leaves the assembly range or would jump to another
     branch. ``value`` is the last input value (declared units) reached.
+
+    mechtol raises it from :func:`mechtol.sweep`, and from :func:`mechtol.solve` asked for an
+    input value other than the declared one (reached by continuation from there), when the
+    continuation cannot go on: Newton fails or would jump to another assembly branch however
+    small the step. The message names the input value reached, the condition number of dh/dU
+    there (large at a toggle) and the unknowns involved.
+
+    Parameters
+    ----------
+    message : str
+        Where the mechanism stops and on the way to which value.
+    value : float, optional
+        The last input value reached, in the input's declared unit (default None: not known).
+
+    Attributes
+    ----------
+    value : float or None
+        As given.
+
+    Examples
+    --------
+    A slider-crank with crank r2 = 3 and coupler r3 = 2 assembles only while
+    r2 sin(theta2) <= r3, i.e. theta2 <= asin(2/3) = 41.81 deg; asked for 60 deg:
+
+    >>> import math, mechtol
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 3.0); _ = m.parameter("r3", 2.0)
+    >>> _ = m.input("theta2", 0, unit="deg")
+    >>> _ = m.unknown("theta3", 0, unit="deg"); _ = m.unknown("x", 5)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x")
+    >>> try:
+    ...     mechtol.solve(m, at={"theta2": 60})
+    ... except mechtol.AssemblyError as err:
+    ...     print(bool(41 < err.value <= math.degrees(math.asin(2 / 3))))
+    ...     print(err)
+    True
+    the mechanism cannot be assembled beyond theta2 = 41.8... deg on the way to theta2 = 60: ...
     """
 
     def __init__(self, message, value=None):
@@ -170,12 +393,45 @@ class AssemblyError(SolveError):
 class SingularError(SolveError):
     """dh/dU is singular (or numerically so): the mechanism is at a toggle.
 
+    mechtol raises it where a position is needed with a regular dh/dU and its condition
+    number (dh/dU made dimensionless: each row by the size of its equation's terms, each column
+    by its largest entry) is above the model's ``condition_limit`` (default
+    :data:`mechtol.solver.newton.COND_LIMIT`, 1e6): at a position of :func:`mechtol.sweep`, in
+    :func:`mechtol.sensitivity` (a toggle has no sensitivities, dU = -B^-1 A dX of thesis eq.
+    (4.12) needs B = dh/dU invertible) and in the analyses built on it.
+
+    Parameters
+    ----------
+    message : str
+        Where, the condition number and the unknowns involved.
+    unknowns : sequence of str, optional
+        The unknowns that make up the null direction of dh/dU (default: none).
+    condition : float, optional
+        The condition number of the equilibrated dh/dU (default inf).
+
     Attributes
     ----------
     unknowns : list of str
         The unknowns that make up the null direction of dh/dU.
     condition : float
         The condition number of the equilibrated dh/dU.
+
+    Examples
+    --------
+    A slider-crank with r2 = r3 at theta2 = 90 deg: the coupler stands vertical over the
+    slider (x = 0), a toggle.
+
+    >>> import mechtol
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 1.0, tol=0.01); _ = m.parameter("r3", 1.0, tol=0.01)
+    >>> _ = m.input("theta2", 90, unit="deg")
+    >>> _ = m.unknown("theta3", -89.99, unit="deg"); _ = m.unknown("x", 0.01)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x")
+    >>> try:
+    ...     mechtol.sensitivity(mechtol.solve(m))
+    ... except mechtol.SingularError as err:
+    ...     print(sorted(err.unknowns), err.condition > 1e6)
+    ['theta3', 'x'] True
     """
 
     def __init__(self, message, unknowns=(), condition=float("inf")):

@@ -6,17 +6,17 @@ solver's (see :mod:`mechtol.solver.newton` and the status checks of the IPOPT ca
 
 Rootfinders (CasADi ``newton`` and ``fast_newton``):
 
-``NEWTON``        the nominal solve, from the guesses (:func:`mechtol.solver.newton.newton`)
-``CORRECTOR``     a continuation step, from a tangent prediction: few iterations suffice,
-                  and a step that needs more is better halved
-``BATCH_NEWTON``  the batched solves of vertices and Monte Carlo (code-generated)
+- ``NEWTON``: the nominal solve, from the guesses (:func:`mechtol.solver.newton.newton`)
+- ``CORRECTOR``: a continuation step, from a tangent prediction: few iterations suffice, and a
+  step that needs more is better halved
+- ``BATCH_NEWTON``: the batched solves of vertices and Monte Carlo (code-generated)
 
 IPOPT (``casadi.nlpsol``), silent and with its status checked by every caller:
 
-``IPOPT_SILENT``  no output: the base of every set below
-``WORST_CASE``    the optimisation worst case (:mod:`mechtol.analysis.worstcase`)
-``FORM``          the most probable point (:mod:`mechtol.analysis.reliability`), to a tight tolerance
-``ALLOCATION``    tolerance allocation (:mod:`mechtol.analysis.allocation`)
+- ``IPOPT_SILENT``: no output: the base of every set below
+- ``WORST_CASE``: the optimisation worst case (:mod:`mechtol.analysis.worstcase`)
+- ``FORM``: the most probable point (:mod:`mechtol.analysis.reliability`), to a tight tolerance
+- ``ALLOCATION``: tolerance allocation (:mod:`mechtol.analysis.allocation`)
 """
 
 from __future__ import annotations

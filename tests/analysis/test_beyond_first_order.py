@@ -250,3 +250,14 @@ def test_importance_sampling_of_ellipse_contours_on_a_linear_twin(problems):
         r = importance_sampling(twin, lambda y, n=n: np.einsum("ik,ij,jk->k", y, Vi, y) > n * n,
                                 samples=100_000, seed=int(2 * n), scale=n / 1.5)
         assert abs(r.probability - (1 - contour_yield(n))) < 4 * r.standard_error
+@pytest.mark.parametrize("kwargs, match", [({"samples": 1}, "samples >= 2"), ({"samples": 0}, "samples >= 2"),
+                                           ({"scale": 0.0}, "scale"), ({"scale": float("nan")}, "scale"),
+                                           ({"shift": [1.0]}, "shift must be 2")])
+def test_importance_sampling_refuses_what_gives_no_estimate(kwargs, match):
+    # samples 0 or 1 gave a numpy error or a NaN standard error; scale <= 0 inf/NaN weights
+    from mechtol.errors import ArgumentError
+    m = mechtol.Model("stack")
+    m.parameter("a", 10.0, tol=0.3); m.parameter("b", 4.0, tol=0.3)
+    m.unknown("gap", 6.0); m.equation("gap = a - b"); m.output("gap", "gap")
+    with pytest.raises(ArgumentError, match=match):
+        mechtol.importance_sampling(mechtol.solve(m), lambda y: y[0] < 5.4, **kwargs)

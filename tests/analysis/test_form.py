@@ -246,3 +246,13 @@ def test_each_limit_is_tried_whatever_the_other_gives():
     # x = 2 and x = -2 both reach 4: two design points, beta (2 - 0.5)/0.5 = 3 and (2 + 0.5)/0.5 = 5
     assert sorted(p.beta for p in r.form_points) == pytest.approx([3.0, 5.0], rel=1e-9)
     assert r.form is None                      # one limit's search failed: no union is claimed
+
+
+def test_design_points_refuses_a_side_it_does_not_know():
+    # was the bare MechtolError; a bad argument is an ArgumentError
+    from mechtol.errors import ArgumentError
+    m = mechtol.Model("stack")
+    m.parameter("a", 10.0, tol=0.3); m.parameter("b", 4.0, tol=0.3)
+    m.unknown("gap", 6.0); m.equation("gap = a - b"); m.output("gap", "gap")
+    with pytest.raises(ArgumentError, match="side must be"):
+        mechtol.design_points(mechtol.solve(m), "gap", 5.4, side="below")

@@ -109,3 +109,19 @@ def test_nlp_is_built_once(problems):
     # one NLP, built by the first call and the same object after three
     assert len(solvers) == 1 and after.keys() == solvers.keys()
     assert all(after[k] is solvers[k] for k in solvers)
+
+
+def test_the_analyses_refuse_what_they_cannot_take_with_their_own_error():
+    # sensitivity(model) was an AttributeError; compare(methods="mc") ran "m" and "c"; "all" was
+    # offered by the message but refused; samples in mc_options a TypeError
+    from mechtol.errors import ArgumentError
+    m = mechtol.Model("stack")
+    m.parameter("a", 10.0, tol=0.3); m.parameter("b", 4.0, tol=0.3)
+    m.unknown("gap", 6.0); m.equation("gap = a - b"); m.output("gap", "gap")
+    with pytest.raises(ArgumentError, match="sensitivity takes a Solution"):
+        mechtol.sensitivity(m)
+    sol = mechtol.solve(m)
+    assert sorted(mechtol.compare(sol, methods="dlm").timing_s) == ["dlm"]
+    assert set(mechtol.compare(sol, methods=["all"], samples=2000).timing_s) == {"dlm", "vertex", "optimize", "mc"}
+    with pytest.raises(ArgumentError, match="samples as compare's own argument"):
+        mechtol.compare(sol, methods=["mc"], mc_options={"samples": 10})

@@ -71,7 +71,7 @@ def test_with_tolerances_refuses_a_name_it_would_ignore(problems):
         model.with_tolerances({"r11": 0.01})
 
 
-@pytest.mark.parametrize("values", ["abc", [None], [[1.0, 2.0]], []])
+@pytest.mark.parametrize("values", ["abc", [None], [[1.0, 2.0]], [], 5.0])   # 5.0: a raw TypeError before
 def test_sweep_values_that_are_not_numbers(problems, values):
     model = mechtol.load(problems / "fourbar_fig41.toml")
     with pytest.raises(ProblemError, match="sweep values must be a non-empty list of finite numbers"):

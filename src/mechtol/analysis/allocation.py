@@ -5,10 +5,10 @@ Choose the tolerances t_j of the parameters that have a cost model
 t_min <= t_j <= t_max, subject to every specification
 (:class:`~mechtol.model.model.Spec`) at every position it applies to:
 
-- worst case:   sum_j |S_ij| t_j + (fixed)                      <= T
-- statistical:  n sqrt(v^T R v + 2 v^T c + (fixed)) <= T,   v_j = S_ij t_j / k_j
-- normal:       the same with u^T S_:j for S_ij
-- cycle:        P(t0) + integral of Rice's entry rate             <= p
+- worst case:   ``sum_j |S_ij| t_j + (fixed) <= T``
+- statistical:  ``n sqrt(v^T R v + 2 v^T c + (fixed)) <= T``,   ``v_j = S_ij t_j / k_j``
+- normal:       the same with ``u^T S_:j`` for ``S_ij``
+- cycle:        ``P(t0) + integral of Rice's entry rate <= p``
 
 
 with S the DLM sensitivities, u the unit normal of a point's path, k_j the
@@ -17,7 +17,7 @@ unless they are correlated: measurements of one fixture, say), c their correlati
 the others' contributions, and (fixed) what the toleranced parameters that are not
 allocated contribute. A spec ``over`` an input holds at every position
 of its sweep: all constraints at once. A ``cycle`` spec bounds the share of mechanisms whose
-error leaves |e| <= limit anywhere in the sweep by ``probability``: its smooth first-order upper
+error leaves ``|e| <= limit`` anywhere in the sweep by ``probability``: its smooth first-order upper
 bound (:mod:`mechtol.analysis.cycle`: the share outside at one position plus the expected entries
 into the failure region along the cycle, both functions of the variances t_j^2 / k_j^2) is the
 constraint, and Monte Carlo with common samples through the nonlinear equations is its check.
@@ -116,14 +116,89 @@ class Declared:
 
 @dataclass(frozen=True)
 class Allocation:
-    """The result of :func:`allocate` (declared units).
+    """The result of :func:`allocate`: least-cost tolerances and what they achieve (declared units).
 
     ``specs`` holds each spec at the allocated tolerances, ``baselines`` the two baselines
     (``scaled``, ``equal_contribution``), ``declared`` the declared tolerances for comparison;
     ``effective_limits`` the limits the linearised problem was finally solved for (tightened
     by ``iterations`` re-allocations). With re-allocation asked for, ``checks`` is the nonlinear
     check of the final tolerances (what :func:`verify` gives with the same samples and seed),
-    ``verified`` whether it passed, and ``unverified`` why not where it did not.
+    ``verified`` whether it passed, and ``unverified`` why not where it did not. The allocated
+    quantity is the tolerance t_j = k_j sigma_j of a process of tol/sigma ratio k_j (the cost
+    model's ``ratio``, else the parameter's own or its distribution's), in the parameter's
+    declared unit; costs are
+    in the cost models' own unit.
+
+    Parameters
+    ----------
+    parameters : tuple of str
+        The allocated parameters (those with a cost model), in declaration order.
+    tolerances : dict of str to float
+        The allocated tolerance t_j of each, in its declared unit.
+    cost : float
+        The total cost sum_j c_j(t_j).
+    costs : dict of str to float
+        Each parameter's cost c_j(t_j).
+    specs : dict of str to SpecResult
+        Each spec at the allocated tolerances, from the DLM: its ``limit`` (a cycle spec's
+        probability), the largest value ``achieved`` over its positions, whether it is
+        ``met`` and ``where``.
+    status : str
+        IPOPT's return status (``"Solve_Succeeded"``).
+    baselines : dict of str to Baseline
+        ``scaled``: the declared tolerances times the largest common factor that meets every
+        spec; ``equal_contribution``: tolerances that make every allocated parameter contribute
+        equally where it matters most, so scaled. Each with its ``cost`` and ``saving``, the
+        allocation's (baseline cost - allocated cost) / baseline cost, or ``feasible`` False
+        and ``why``.
+    declared : Declared
+        The declared tolerances (as the allocated quantity), their cost and specs.
+    iterations : int, default 0
+        The re-allocations made.
+    rows : list
+        The specs linearised at the nominal design (internal: the DLM rows per position that
+        :func:`verify` and the baselines use).
+    ratios : ndarray
+        The tol/sigma ratio k_j of each allocated parameter.
+    effective_limits : dict of str to float
+        The limit each spec was finally allocated against (a cycle spec's probability), in the
+        spec's unit: its own unless re-allocation tightened it.
+    checks : dict, optional
+        With ``iterations``: the nonlinear check of the final tolerances, spec by spec
+        (:class:`VertexCheck`, :class:`MonteCarloCheck` or :class:`CycleCheck`); else None.
+    verified : bool, optional
+        Whether that check passed (None without ``iterations``).
+    unverified : str, optional
+        Why not, where it did not.
+
+    Attributes
+    ----------
+    baseline_costs : dict of str to float or None
+        {baseline: its cost, or None where it cannot meet the specification}.
+
+    Examples
+    --------
+    Two parts of cost 1/t_a and 4/t_b stack to a gap that must hold +-0.3 worst case. Declared
+    at +-0.1 each, the parts cost 1/0.1 + 4/0.1 = 50; scaled by 1.5 to use the whole budget, 33.3;
+    allocated, t_j ~ sqrt(b_j) (the Lagrange condition b_j / t_j^2 = lambda), 30:
+
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> for n, b in (("a", 1.0), ("b", 4.0)):
+    ...     _ = m.parameter(n, 10.0, tol=0.1); _ = m.cost(n, "reciprocal", b=b, t_min=1e-3, t_max=1.0)
+    >>> _ = m.unknown("gap", 0.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> _ = m.spec("fit", "worst_case", output="gap", limit=0.3)
+    >>> r = mechtol.allocate(m)
+    >>> r.parameters, round(r.cost, 4), {n: round(c, 4) for n, c in r.costs.items()}
+    (('a', 'b'), 30.0, {'a': 10.0, 'b': 20.0})
+    >>> scaled = r.baselines["scaled"]
+    >>> round(r.declared.cost, 4), round(scaled.factor, 4), round(scaled.cost, 4), round(scaled.saving, 4)
+    (50.0, 1.5, 33.3333, 0.1)
+    >>> r.baseline_costs == {k: b.cost for k, b in r.baselines.items()}
+    True
+    >>> f = r.specs["fit"]
+    >>> f.kind, f.limit, round(f.achieved, 6), f.met, r.status, r.checks
+    ('worst_case', 0.3, 0.3, True, 'Solve_Succeeded', None)
     """
 
     parameters: tuple
@@ -337,11 +412,26 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
              seed: int = 0, positions: int = 10) -> Allocation:
     """Least-cost tolerances meeting the model's specifications (see the module docstring).
 
+    Minimises sum_j c_j(t_j) over the tolerances t_j of the parameters with a cost model
+    (``[allocation]``, :meth:`Model.cost <mechtol.model.model.Model.cost>`), each within its
+    process limits [t_min, t_max], subject to every chosen spec (``[specs]``,
+    :meth:`Model.spec <mechtol.model.model.Model.spec>`) at every position it applies to,
+    with the DLM sensitivities taken once at the nominal design: linear or convex quadratic
+    constraints, solved by IPOPT (through CasADi). The tolerances IPOPT returns are scaled back
+    by the largest common factor that meets every limit. Two baselines (the declared
+    tolerances scaled, and equal contributions) are set beside the result; ``iterations``
+    checks it through the nonlinear equations and re-allocates where that check fails.
+    Toleranced parameters without a cost model keep their tolerances and use up part of each
+    limit.
+
     Parameters
     ----------
+    model : Model
+        The problem, with its cost models and specs (declared units: a tolerance in its
+        parameter's unit, a limit in its output's).
     specs : sequence of str, optional
         The specs to meet; default: all of the model's.
-    iterations : int
+    iterations : int, default 0
         After allocating, check each spec through the nonlinear equations with :func:`verify`'s
         test (``samples`` at ``positions`` positions, ``seed``) and, where it fails, re-allocate
         against a limit tightened by the ratio of the limit to what the check found (worst case:
@@ -349,13 +439,61 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
         at the promised yield); at most this many times. The final tolerances are checked too: the
         result says whether they pass (``verified``) and, if not, why. Without it the allocation
         rests on the DLM alone.
+    samples : int, default 20_000
+        With ``iterations``: the Monte Carlo samples of each check.
+    seed : int, default 0
+        With ``iterations``: the checks' seed (the same seed, the same samples).
+    positions : int, default 10
+        With ``iterations``: the evenly spread positions a swept statistical or normal spec is
+        checked at by Monte Carlo (and the one where it is largest).
+
+    Returns
+    -------
+    allocation : Allocation
+        ``tolerances`` the allocated t_j (declared units), ``cost`` and ``costs``, ``specs`` each
+        spec's largest value at them (DLM), ``baselines`` and ``declared`` for comparison, and,
+        with ``iterations``, ``checks``, ``verified`` and ``unverified``.
 
     Raises
     ------
     AllocationError
-        No cost models or specs, or the specs cannot be met even at the process minima.
+        No cost models or specs, or the specs cannot be met even at the process minima;
+        an unknown spec name; a statistical or normal limit too large to allocate against;
+        a normal spec whose point does not move; a cycle spec with correlated allocated
+        parameters or one allocating a joint's sizes.
     SolveError
-        IPOPT did not converge.
+        IPOPT did not converge; with ``iterations``, vertices of a worst-case check failed to
+        assemble.
+    AssemblyError
+        A spec's sweep cannot be solved (:func:`mechtol.sweep`).
+    SingularError
+        A position a spec applies to is a toggle: it has no sensitivities.
+
+    Notes
+    -----
+    The constraints (module docstring): worst case ``sum_j |S_ij| t_j + (fixed) <= T``; statistical
+    ``n sqrt(v^T R v + 2 v^T c + (fixed)) <= T`` with ``v_j = S_ij t_j / k_j`` (the normal spec the
+    same along the path normal u, ``u^T S_:j``, as thesis Figure 4.4 measures it); a cycle spec the
+    first-order upper bound of the share leaving the band (:mod:`mechtol.analysis.cycle`: the
+    share outside at one position plus Rice's expected entries into the failure region) <= p.
+    The sensitivities are those of the DLM (Wittwer 2001, Section 4.3, eq. (4.16)), fixed at the
+    nominal design: with the usual convex, decreasing costs, IPOPT's optimum is the global one.
+
+    Examples
+    --------
+    A worst-case stack gap = a - b within +-0.3, the parts costing 1/t_a and 4/t_b: the
+    Lagrange condition b_j / t_j^2 = lambda gives t_j = 0.3 sqrt(b_j) / (sqrt(1) + sqrt(4)),
+    at a cost (sqrt(1) + sqrt(4))^2 / 0.3 = 30:
+
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> for n, b in (("a", 1.0), ("b", 4.0)):
+    ...     _ = m.parameter(n, 10.0, tol=0.1); _ = m.cost(n, "reciprocal", b=b, t_min=1e-3, t_max=1.0)
+    >>> _ = m.unknown("gap", 0.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> _ = m.spec("fit", "worst_case", output="gap", limit=0.3)
+    >>> r = mechtol.allocate(m)
+    >>> {n: round(t, 6) for n, t in r.tolerances.items()}, round(r.cost, 4)
+    ({'a': 0.1, 'b': 0.2}, 30.0)
     """
     names = tuple(model.costs)
     if not names:
@@ -517,7 +655,7 @@ def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed
     the largest deviation is within the limit. Statistical and normal specs: seeded
     Monte Carlo (at ``positions`` evenly spread positions of a swept spec, and at the position where
     the first-order model puts the spec's quantity highest, where the allocation makes it active); the
-    fraction within the limit is compared with the target P(|Z| <= n) of a normal
+    fraction within the limit is compared with the target ``P(|Z| <= n)`` of a normal
     variable at the spec's sigma level; passed if the target lies at or below the
     upper end of the 95 % Wilson interval of every position (the yield is not
     significantly below the target). Cycle specs: Monte Carlo with ``samples`` common samples solved at
@@ -526,6 +664,75 @@ def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed
     its Wilson interval at or below it). A normal spec measures each sample's deviation
     along the unit normal of the path at its position, as Figure 4.4's check does. The
     test :func:`allocate` re-allocates by (the same samples for the same seed).
+
+    Parameters
+    ----------
+    model : Model
+        The problem the allocation was made for: it is checked with the allocated tolerances in
+        place of its own (:meth:`Model.with_tolerances <mechtol.model.model.Model.with_tolerances>`).
+    allocation : Allocation
+        The result of :func:`allocate` for ``model``.
+    samples : int, default 100_000
+        Monte Carlo samples at each position (statistical and normal specs) or common samples
+        over the sweep (cycle specs).
+    seed : int, default 0
+        The same seed gives the same samples; a position of a swept spec is seeded (seed, its
+        index in the sweep).
+    positions : int, default 10
+        The evenly spread positions a swept statistical or normal spec is checked at (with the
+        one where it is largest); a worst-case spec is checked at all of its positions.
+
+    Returns
+    -------
+    checks : dict of str to VertexCheck, MonteCarloCheck or CycleCheck
+        Spec name to its check: ``passed``, with ``nonlinear_worst`` (vertex enumeration,
+        the output's declared unit), ``inside`` and ``interval`` at the worst position against
+        ``target`` (Monte Carlo) or ``probability`` and ``interval`` against ``target`` (cycle).
+
+    Raises
+    ------
+    SolveError
+        Vertices of a worst-case spec failed to assemble.
+    ProblemError
+        The allocation names a parameter ``model`` does not declare.
+    ArgumentError
+        ``samples`` is not a positive integer.
+
+    Notes
+    -----
+    A statistical or normal spec also fails its check where any sample did not assemble at a
+    checked position. The yield target of sigma level n is ``P(|Z| <= n) = 2 Phi(n) - 1``
+    (0.9973 for n = 3); the interval is Wilson's score interval at 95 %.
+
+    Examples
+    --------
+    A statistical stack, written as a problem file: the allocation (t_j ~ b_j^(1/3)) holds
+    3 sqrt(sum (t_j / 3)^2) = 0.3 by the DLM, and Monte Carlo through the equations finds the
+    yield not significantly below 99.73 %:
+
+    >>> import mechtol
+    >>> m = mechtol.loads('''
+    ... [parameters]
+    ... a = { nominal = 10.0, tol = 0.1 }
+    ... b = { nominal = 4.0, tol = 0.1 }
+    ... [unknowns]
+    ... gap = 6.0
+    ... [equations]
+    ... closure = "gap = a - b"
+    ... [outputs]
+    ... gap = "gap"
+    ... [allocation]
+    ... a = { cost = "reciprocal", b = 1.0, t_min = 0.001, t_max = 1.0 }
+    ... b = { cost = "reciprocal", b = 8.0, t_min = 0.001, t_max = 1.0 }
+    ... [specs]
+    ... fit = { type = "statistical", output = "gap", limit = 0.3 }
+    ... ''')
+    >>> r = mechtol.allocate(m)
+    >>> {n: round(t, 6) for n, t in r.tolerances.items()}
+    {'a': 0.134164, 'b': 0.268328}
+    >>> check = mechtol.verify(m, r, samples=5000, seed=1)["fit"]
+    >>> check.method, round(check.target, 4), check.passed
+    ('Monte Carlo', 0.9973, True)
     """
     m = model.with_tolerances(allocation.tolerances)
     at = np.array([allocation.tolerances[n] for n in allocation.parameters])

@@ -49,10 +49,79 @@ EXTRA_METHODS = ("sobol",)
 class Comparison:
     """The methods' results at one position (None where a method was not run or was skipped).
 
-    ``skipped`` gives the reason of each method that could not run; ``timing_s`` the
-    seconds each took; ``levels`` the sigma levels Monte Carlo counted contours at. With
-    force-closed joint clearances the nominal is the mechanism as built (mean clearance):
-    ``ideal`` is the same position with every clearance closed, for the shift.
+    The record :func:`compare` returns: the worst case three ways (DLM, vertices,
+    optimisation) and the statistics three ways (RSS, the bivariate normal ellipse, Monte
+    Carlo), side by side, with the time each took and why any could not run. Every result
+    is in declared units (see each result's own class). With force-closed joint clearances
+    the nominal is the mechanism as built (mean clearance): ``ideal`` is the same position
+    with every clearance closed, for the shift.
+
+    Parameters
+    ----------
+    solution : Solution
+        The position compared (the nominal design at its inputs).
+    sensitivity : Sensitivity
+        The DLM there: its worst case (eq. (4.17)) and RSS (eq. (4.18)).
+    point : tuple of str or None
+        The model's point (the components of its first vector output), or None.
+    ellipse : Ellipse or None
+        The bivariate normal model of a planar point (None without one).
+    vertices : Vertices, optional
+        The vertex enumeration ("vertex").
+    optimum : Optimum, optional
+        The optimisation worst case ("optimize").
+    mc : MonteCarlo, optional
+        Monte Carlo through the nonlinear equations ("mc").
+    rejects : dict of str to Rejects, optional
+        The predicted rejects (ppm) of each output with spec limits.
+    timing_s : dict of str to float
+        Seconds each method took ("dlm", "vertex", "optimize", "mc", "sobol", and
+        "ideal", "rejects" where they ran).
+    skipped : dict of str to str
+        The reason of each method that could not run (too many vertices, nothing
+        toleranced ...), by its name; also "second_order" when the rejects' second-order
+        moments could not be had.
+    levels : tuple of float, default (3.0,)
+        The sigma levels Monte Carlo counted the ellipse's contours at.
+    ideal : Solution, optional
+        The same position with every clearance closed (force-closed clearances only).
+    ellipsoid : Ellipsoid, optional
+        A spatial point's trivariate normal model (``ellipse`` is then None).
+    capability : dict, optional
+        The capability of each output with spec limits (:mod:`mechtol.analysis.capability`).
+    sobol : SobolIndices, optional
+        Sobol indices through the nonlinear model, when asked for ("sobol").
+    model_form : ModelForm, optional
+        The declared model constants' effect, apart from the fab's
+        (:mod:`mechtol.analysis.model_form`).
+
+    Attributes
+    ----------
+    model : Model
+        The solution's model.
+    shift : dict of str to float or None
+        The outputs as built minus the ideal (zero-clearance) mechanism's, declared units.
+    best_vertex_magnitude : float or None
+        The largest ``|deviation|`` of the point over the vertices (declared length unit).
+
+    Notes
+    -----
+    The comparison of Wittwer 2001, Chapter 4: Section 4.3.3 (DLM, vertices, optimisation),
+    Sections 4.4.2-4.4.3 (RSS, the bivariate normal model, Monte Carlo).
+
+    Examples
+    --------
+    A method that cannot run is skipped with its reason (17 tolerances, 2^17 vertices):
+
+    >>> import mechtol
+    >>> m = mechtol.Model("sum")
+    >>> _ = [m.parameter(k, 1.0, tol=0.1) for k in "abcdefghijklmnopq"]
+    >>> _ = m.output("s", " + ".join("abcdefghijklmnopq"))
+    >>> r = mechtol.compare(mechtol.solve(m), methods=["vertex", "optimize"])
+    >>> r.skipped
+    {'vertex': '17 toleranced parameters make 2^17 = 131,072 vertices, more than the limit of 65,536; ...'}
+    >>> r.vertices is None, round(r.optimum.magnitude, 9), round(float(r.sensitivity.worst_case[0]), 9)
+    (True, 1.7, 1.7)
     """
 
     solution: Solution
@@ -102,7 +171,7 @@ class Comparison:
 
     @property
     def best_vertex_magnitude(self) -> float | None:
-        """The largest |deviation| of the point over the vertices (None without both)."""
+        """The largest ``|deviation|`` of the point over the vertices (None without both)."""
         if self.vertices is None or self.point is None:
             return None
         return float(self.vertices.magnitude(self.point).max())
@@ -114,23 +183,82 @@ def compare(solution: Solution | Model, at: Mapping[str, float] | None = None, *
             sobol_options: Mapping | None = None) -> Comparison:
     """Run the chosen methods at ``solution`` (or, as the first API had it, a model at ``at``).
 
+    Computes the DLM sensitivities (worst case and RSS) and, for the model's point, its
+    bivariate normal ellipse (or a spatial point's ellipsoid), then runs each chosen
+    method, timing each. A method that cannot run on the problem (a
+    :class:`~mechtol.errors.MechtolError`: too many vertices, nothing toleranced ...) is
+    skipped with its reason, and the others still run; a caller's mistake
+    (:class:`~mechtol.errors.ArgumentError`) is raised. Outputs with spec limits also get
+    their predicted rejects and capability (from the same Monte Carlo samples, when "mc" runs).
+
     Parameters
     ----------
-    methods : sequence of str
-        Any of "dlm", "rss", "vertex", "optimize", "mc" ("dlm" and "rss" are
-        always computed: everything else builds on them).
-    samples, seed : int
-        Monte Carlo.
-    levels : sequence of float
+    solution : Solution or Model
+        The position (from :func:`mechtol.solve`); a Model is solved at ``at``.
+    at : mapping of str to float, optional
+        With a Model only: the input values, in each input's declared unit.
+    methods : sequence of str, default METHODS
+        Any of "dlm", "rss", "vertex", "optimize", "mc" (METHODS, the default: all five),
+        and "sobol" (not in the default: it costs N (k + 2) solves); "all" stands for the
+        five, a single string for one method. "dlm" and "rss" are always computed: everything
+        else builds on them.
+    samples : int, default 100_000
+        Monte Carlo's number of parameter sets.
+    seed : int, default 0
+        Monte Carlo's seed: the same seed gives the same numbers.
+    levels : sequence of float, default (3.0,)
         Sigma levels of the ellipse contours counted by Monte Carlo.
     mc_options : mapping, optional
-        More keyword arguments of :func:`mechtol.analysis.montecarlo.monte_carlo` (backend, progress ...).
+        More keyword arguments of :func:`mechtol.analysis.montecarlo.monte_carlo` (backend, progress ...);
+        not ``samples``, ``seed`` or ``levels``, which are compare's own.
     sobol_options : mapping, optional
         Keyword arguments of :func:`mechtol.analysis.sobol.sobol` (samples, seed ...), for "sobol".
+
+    Returns
+    -------
+    comparison : Comparison
+        Every method's result (None where not run or skipped), ``timing_s`` in seconds and
+        ``skipped`` with the reasons; results in declared units.
+
+    Raises
+    ------
+    ArgumentError
+        An unknown method, an argument a method refuses (``samples=0`` ...), or ``at`` with
+        a Solution.
+    SingularError
+        dh/dU is singular at the position (a toggle): there are no sensitivities.
+    SolveError
+        A Model that does not assemble at ``at``.
+
+    Notes
+    -----
+    Wittwer 2001, Chapter 4 compares these methods at one crank position (Sections 4.3.3,
+    4.4.2, 4.4.3).
+
+    Examples
+    --------
+    gap = a - b, tolerances 0.3 and 0.1: the DLM, the vertices and the optimisation agree on
+    the worst case 0.4 (the equation is linear), and Monte Carlo on the RSS sigma:
+
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.1)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> r = mechtol.compare(mechtol.solve(m), samples=20000, seed=1)
+    >>> r.sensitivity.worst_case.round(9).tolist(), r.vertices.high.round(9).tolist(), round(r.optimum.magnitude, 9)
+    ([0.4], [0.4], 0.4)
+    >>> bool(abs(r.mc.std[0] - r.sensitivity.rss[0]) < 0.003), r.skipped, sorted(r.timing_s)
+    (True, {}, ['dlm', 'mc', 'optimize', 'vertex'])
     """
+    methods = (methods,) if isinstance(methods, str) else tuple(methods)    # "mc" is one method, not two letters
+    if "all" in methods:                                                     # as the CLI's --method all
+        methods = tuple(dict.fromkeys(METHODS + tuple(m for m in methods if m != "all")))
     unknown = [m for m in methods if m not in METHODS + EXTRA_METHODS]
     if unknown:
         raise ArgumentError(f"unknown method {', '.join(unknown)} (one of {', '.join(METHODS + EXTRA_METHODS)}, all)")
+    taken = sorted({"samples", "seed", "levels"} & set(mc_options or {}))
+    if taken:
+        raise ArgumentError(f"give {', '.join(taken)} as compare's own argument, not in mc_options")
     levels = tuple(float(n) for n in levels)
     timing, skipped, results = {}, {}, {}
     t = time.perf_counter()

@@ -35,8 +35,8 @@ different samples. :func:`cycle_reliability` gives it side by side by:
     the worst single position's first-order probability (the Figure 4.4 view): a lower bound.
 
 The quantity is a planar point's deviation along the unit normal of its path (the band's own
-direction, :func:`~mechtol.analysis.ellipse.path_normal`) against |e| <= limit, a scalar output's
-deviation from its nominal against |e| <= limit, or a scalar output itself against its
+direction, :func:`~mechtol.analysis.ellipse.path_normal`) against ``|e| <= limit``, a scalar output's
+deviation from its nominal against ``|e| <= limit``, or a scalar output itself against its
 specification limits ``lsl``/``usl``. Derivatives along the cycle are per declared unit of the
 swept input (per degree of a crank), taken in the graph (:mod:`mechtol.model.rates`).
 
@@ -123,7 +123,8 @@ class Process:
 class CycleReliability:
     """The share of mechanisms that leave the band somewhere along a sweep, several ways (fractions).
 
-    ``values`` is the fine grid (the sweep's positions, ``values[0::2]``, and the midpoints);
+    What :func:`cycle_reliability` returns. ``values`` is the fine grid (the sweep's positions,
+    ``values[0::2]``, and the midpoints);
     ``pointwise``, ``mean`` (the nominal quantity: 0 for a deviation), ``sigma`` and ``crossing_rate``
     (per declared unit of the input) are the first-order process there. ``monte_carlo`` is None
     unless samples were asked for; then ``rejects`` counts the
@@ -132,7 +133,111 @@ class CycleReliability:
     many of them that added, and ``monte_carlo_pointwise``/``monte_carlo_first_passage`` give, at
     each sweep position, the share outside there and the share that has left the band by then.
     ``notes`` says where two methods disagree beyond their stated approximation. :attr:`METHODS`
-    says what each number is.
+    says what each number is. Probabilities are fractions (0 to 1); the quantity and its band
+    are in the output's declared unit, input values in the input's.
+
+    Parameters
+    ----------
+    name : str
+        The quantity: a planar point (its path-normal error) or a scalar output.
+    input : str
+        The swept input.
+    values : ndarray, shape (2N - 1,)
+        The fine grid: the sweep's N positions (``values[0::2]``) and the midpoints between
+        them, in the input's declared unit (e.g. deg).
+    lower, upper : float
+        The band the quantity must stay in: (-limit, limit) for a deviation, else the scalar
+        output's (lsl, usl), an undeclared one infinite.
+    deviation : bool
+        The quantity is a deviation from the nominal (a ``limit`` was given), else the output itself.
+    closed : bool
+        The sweep is a full turn of an angle (its first and last positions coincide): no
+        initial term in ``upcrossing``.
+    pointwise : ndarray, shape (2N - 1,)
+        The first-order probability of being outside the band at each fine-grid position.
+    mean : ndarray, shape (2N - 1,)
+        The nominal quantity there (0 for a deviation).
+    sigma : ndarray, shape (2N - 1,)
+        Its first-order standard deviation there.
+    crossing_rate : ndarray, shape (2N - 1,)
+        Rice's rate of entries into the failure region, nu+(upper) + nu-(lower), per declared
+        unit of the input (per degree of a crank).
+    normal : float
+        The first-order cycle probability, by directional simulation over the varying
+        parameters' normal model (exact for the linear model on the fine grid).
+    normal_standard_error : float
+        Its sampling error.
+    directions : int
+        The directions that simulation drew.
+    upcrossing : float
+        Rice's Poisson approximation: 1 - (1 - P(t0)) exp(-integral of the rate), on a closed
+        cycle without P(t0). Near twice the truth where a sample crossing one limit crosses the
+        other, short of it where failing samples stay outside over long stretches.
+    upcrossing_bound : float
+        The smallest single-position probability (on an open sweep, the first position's) plus
+        the expected entries into the failure region, at most 1: the smooth expression a
+        ``cycle`` spec allocates against. The rate is integrated by the trapezoid rule on the
+        fine grid, so it bounds the first-order answer as the grid gets fine; where the error
+        peaks at a grid position with zero rate (a dead centre), a coarse grid can miss the
+        entries.
+    pointwise_max : float
+        The worst single position's first-order probability (Figure 4.4's view): a lower bound.
+    worst_position : float
+        The fine-grid input value (declared unit) where that is.
+    monte_carlo : float, optional
+        The share of ``samples`` common samples (each solved at every position through the
+        nonlinear equations) that leave the band, or fail to assemble, somewhere on the grid
+        (refined between grid positions); None unless samples were asked for.
+    monte_carlo_ci : (float, float), optional
+        Its 95 % Wilson interval.
+    samples : int, default 0
+        Monte Carlo samples (0: none).
+    seed : int or tuple of int, optional
+        The seed they were drawn from (None without Monte Carlo).
+    rejects : dict of str to int, optional
+        The failing samples by kind: ``limit`` (outside the band), else the first kind of
+        failed solve met along the cycle (``not_converged``, ``branch_jump``, ``no_assembly``).
+    refinement : dict of str to int, optional
+        ``candidates``: samples solved between grid positions (where their local curvature says
+        the peak may pass the limit there); ``added``: how many of them that made rejects.
+    monte_carlo_pointwise : ndarray, shape (N,), optional
+        At each sweep position, the Monte Carlo share outside there (a failed solve counts).
+    monte_carlo_first_passage : ndarray, shape (N,), optional
+        At each sweep position, the share that has left the band by then (on the grid).
+    notes : tuple of str, default ()
+        Where two methods disagree beyond their stated approximation.
+
+    Attributes
+    ----------
+    limit : float or None
+        The half-width of a deviation's band (None where the band is the output's own lsl/usl).
+    positions : ndarray, shape (N,)
+        The sweep's own positions: ``values[0::2]``.
+    METHODS : dict of str to str
+        What each of ``monte_carlo``, ``normal``, ``upcrossing``, ``upcrossing_bound`` and
+        ``pointwise_max`` is.
+
+    Examples
+    --------
+    A slider-crank's slider x against its upper specification limit (no ``limit``: the band is
+    the output's own ``usl``). At theta2 = 0 the slider is farthest out, x = r2 + r3, of sigma
+    sqrt(2) x 0.01; that is the worst position:
+
+    >>> import mechtol
+    >>> from scipy.special import ndtr
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 1.0, tol=0.03); _ = m.parameter("r3", 3.0, tol=0.03)
+    >>> _ = m.input("theta2", 90, unit="deg", sweep=(0, 360, 13))
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"])
+    >>> _ = m.output("x", "x", usl=4.03)
+    >>> r = mechtol.cycle_reliability(mechtol.sweep(m), "x", directions=20_000, seed=1)
+    >>> r.deviation, r.limit, (r.lower, r.upper), r.closed, len(r.positions), len(r.values)
+    (False, None, (-inf, 4.03), True, 13, 25)
+    >>> r.worst_position, round(r.pointwise_max, 4) == round(float(ndtr(-0.03 / (2**0.5 * 0.01))), 4)
+    (0.0, True)
+    >>> r.monte_carlo is None, sorted(r.METHODS)[:2]
+    (True, ['monte_carlo', 'normal'])
     """
 
     name: str
@@ -406,21 +511,101 @@ def cycle_reliability(positions: Sweep | Model, name: str | None = None, *, limi
                       progress: Callable[[int, int, int], None] | None = None) -> CycleReliability:
     """The share of mechanisms whose ``name`` leaves its band somewhere along the sweep (module docstring).
 
+    A first-passage probability: the fraction of the mechanisms built whose quantity, somewhere
+    in the sweep, leaves ``|e| <= limit`` (a planar point's deviation along its path normal, or
+    a scalar output's deviation from its nominal), or a scalar output's own [lsl, usl]. It is
+    given side by side by first-order directional simulation (``normal``), Rice's upcrossing
+    approximation (``upcrossing``) and its upper bound (``upcrossing_bound``), the worst single
+    position (``pointwise_max``, a lower bound) and, with ``samples``, Monte Carlo with common
+    samples solved at every position through the nonlinear equations (``monte_carlo``). The
+    first-order process is taken on the fine grid of the sweep's positions and their midpoints,
+    its derivative along the cycle exactly, in the graph (:mod:`mechtol.model.rates`).
+
     Parameters
     ----------
-    positions : Sweep
+    positions : Sweep or Model
         The positions (:func:`mechtol.sweep`); a Model is swept here (``input``, ``values``, ``at``).
     name : str, optional
-        A planar point (its path-normal error) or a scalar output; default: the problem's point.
+        A planar point (its path-normal error) or a scalar output (a component of a point
+        too); default: the problem's point.
     limit : float, optional
-        The band |e| <= limit of the deviation (declared unit); None: the scalar output's own
-        ``lsl``/``usl``.
-    samples : int
+        The band ``|e| <= limit`` of the deviation (the output's declared unit); None: the scalar
+        output's own ``lsl``/``usl``.
+    samples : int, default 0
         Monte Carlo samples through the nonlinear equations (0: none), seeded ``seed``.
-    directions : int
+    seed : int or tuple of int, default 0
+        The same seed gives the same numbers (the first-order simulation's seed is derived
+        from it).
+    directions : int, default :data:`DIRECTIONS` (100_000)
         Directions of the first-order answer's directional simulation (seeded from ``seed``).
+    input : str, optional
+        With a Model only: the input to sweep; default the one that declares a sweep.
+    values : sequence of float, optional
+        With a Model only: the input values to visit (its declared unit); default its sweep.
+    at : mapping of str to float, optional
+        With a Model only: the other inputs' values (declared units).
     progress : callable, optional
         ``progress(done, total, failed)`` over the Monte Carlo's sample-positions.
+
+    Returns
+    -------
+    result : CycleReliability
+        The probabilities (fractions): ``normal`` with ``normal_standard_error``,
+        ``upcrossing``, ``upcrossing_bound``, ``pointwise_max`` at ``worst_position``, and
+        ``monte_carlo`` with its Wilson interval ``monte_carlo_ci`` and ``rejects`` (None
+        without samples); the first-order process on the fine grid ``values``; ``notes``
+        where methods disagree.
+
+    Raises
+    ------
+    ArgumentError
+        ``samples`` not an integer >= 0, ``directions`` not one >= 1; ``limit`` not a positive
+        finite number, or None for an output without lsl/usl (or a point); ``name`` neither a
+        point nor an output, or no ``name`` and no point; ``input``, ``values`` or ``at`` with
+        a Sweep.
+    MechtolError
+        The point is spatial, or it stops somewhere on the sweep (its path has no normal
+        there: limit a scalar output instead).
+    ProblemError
+        With a Model: no single input to sweep, or sweep values that are not a strictly
+        monotone list of finite numbers.
+    AssemblyError
+        The mechanism cannot reach a swept value (or a midpoint).
+    SingularError
+        A position is a toggle: it has no sensitivities.
+
+    Notes
+    -----
+    First order, the quantity is x(t) = mean(t) + s(t)^T dX, Gaussian along the cycle. Its
+    cycle probability is taken by directional simulation in the standard normal space of the
+    varying parameters (Bjerager 1988): along a direction a the safe set (an intersection of
+    slabs) is left at radius R(a), and P = E[P(chi_k > R(a))]. ``upcrossing`` uses Rice's
+    crossing rates (Rice 1944) in the Poisson approximation. Figure 4.4 of Wittwer 2001
+    (Section 4.4.2) is the position-by-position view, ``pointwise_max``: a first-passage
+    probability is never smaller, and can be many times larger.
+
+    Examples
+    --------
+    A crank pin on a pivot toleranced +-0.3 in x and y (sigma 0.1): its path-normal error over
+    a full turn, cos theta dx0 + sin theta dy0, is largest where it equals ``|(dx0, dy0)|``, which is
+    Rayleigh: ``P(max |e| > 0.25) = exp(-0.25^2 / (2 x 0.1^2))``, against 2 Phi(-2.5) = 0.0124 at
+    any single position:
+
+    >>> import math
+    >>> import mechtol
+    >>> m = mechtol.Model("crank pin on a loose pivot")
+    >>> _ = m.parameter("x0", 0.0, tol=0.3); _ = m.parameter("y0", 0.0, tol=0.3)
+    >>> _ = m.parameter("r", 10.0)
+    >>> _ = m.input("theta", 0, unit="deg", sweep=(0, 360, 25))
+    >>> _ = m.output("P", vector=["x0 @ 0", "y0 @ 90deg", "r @ theta"])
+    >>> r = mechtol.cycle_reliability(mechtol.sweep(m), "P", limit=0.25, samples=5000,
+    ...                               directions=20_000, seed=1)
+    >>> exact = math.exp(-0.25**2 / (2 * 0.1**2))
+    >>> round(r.normal, 3), round(exact, 3), round(r.pointwise_max, 4)
+    (0.044, 0.044, 0.0124)
+    >>> lo, hi = r.monte_carlo_ci
+    >>> bool(lo < exact < hi), r.rejects["no_assembly"], r.closed
+    (True, 0, True)
     """
     for what, v, least in (("samples", samples, 0), ("directions", directions, 1)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:

@@ -93,8 +93,10 @@ def with_nominals(model: Model, values: Mapping[str, float], *, name: str | None
 
 
 def write_nominals(text: str, values: Mapping[str, float]) -> str:
-    """The problem file ``text`` with the nominal values of ``values`` written in place (its
-    [parameters] lines ``name = number`` or ``name = { nominal = number, ... }``), comments kept."""
+    """The problem file ``text`` with the nominal values of ``values`` written in place, comments kept.
+
+    The lines changed are its [parameters] lines ``name = number`` or ``name = { nominal = number }``
+    (other keys of the table kept)."""
     lines, section, done = text.splitlines(keepends=True), None, set()
     for k, line in enumerate(lines):
         head = re.match(r"\s*\[([^\]]+)\]", line)

@@ -8,7 +8,7 @@ gives dU = -B^-1 A dX and dy = S dX with the sensitivity matrix
 
     S = C - D B^-1 A                      (4.16)
 
-From S and the tolerances tol_j and standard deviations sigma_j:
+From S and the tolerances tol_j and standard deviations sigma_j::
 
     worst case     dy_i = sum_j |S_ij| tol_j               (4.17)
     RSS            sigma_i^2 = sum_j S_ij^2 sigma_j^2       (4.18)
@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import non_finite
+from ..errors import ArgumentError, non_finite
 from ..solver.assembly import Solution, Sweep
 from ..solver.newton import COND_LIMIT, COND_WARN, Linearization, condition, condition_limit, linearize, singular_error
 from ..tables import html_table
@@ -62,28 +62,96 @@ logger = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Sensitivity:
-    """DLM sensitivities at one position, declared units.
+    """DLM sensitivities at one position, in declared units.
+
+    The record :func:`sensitivity` returns: the sensitivity matrix S = C - D B^-1 A of the
+    outputs to the parameters at an assembled position, with the parameters' tolerances and
+    covariance, from which its properties give the stack-ups (worst case, RSS, covariance) and
+    each parameter's share of each output's variance. Every number is in declared units:
+    dy_i/dX_j in (unit of y_i) per (unit of X_j), an angle in degrees if it is declared so.
+
+    Parameters
+    ----------
+    output_names : tuple of str
+        The outputs y_i (the rows of ``S``).
+    parameter_names : tuple of str
+        The parameters X_j (the columns of ``S``), exact ones included, then the two
+        components ``NAME.x``, ``NAME.y`` of each block.
+    unknown_names : tuple of str
+        The unknowns U (the rows of ``dU_dX``).
+    S : ndarray, shape (n_outputs, n_parameters)
+        dy/dX, thesis eq. (4.16), in (unit of y_i) per (unit of X_j).
+    dU_dX : ndarray, shape (n_unknowns, n_parameters)
+        -B^-1 A, eq. (4.12): how the unknowns move with the parameters, in (unit of U_k)
+        per (unit of X_j).
+    tol : ndarray, shape (n_parameters,)
+        Tolerances, in each parameter's declared unit (0 for exact parameters and for a
+        block's columns, whose reach is the block's radius).
+    sigma : ndarray, shape (n_parameters,)
+        Standard deviations, in each parameter's declared unit (0 for exact parameters; a
+        block's columns carry the block's per-component sigma).
+    condition : float
+        Condition number of dh/dU made dimensionless, at this position (dimensionless).
+    dy_dq : ndarray, shape (n_outputs, n_inputs)
+        How the outputs move with the inputs, in (unit of y_i) per (declared unit of the
+        input, e.g. per deg): the direction of a coupler point's path is dP/dq.
+    dU_dq : ndarray, shape (n_unknowns, n_inputs)
+        How the unknowns move with the inputs, in (unit of U_k) per (unit of the input).
+    input_names : tuple of str
+        The inputs q (the columns of ``dy_dq`` and ``dU_dq``).
+    parameter_covariance : ndarray, shape (n_parameters, n_parameters)
+        Covariance of the parameters (their sigmas and correlations), in the products of
+        the parameters' declared units.
+    blocks : tuple of mechtol.model.clearances.Block, default ()
+        The random 2-D vectors among the parameters (joint clearances, position zones): two
+        columns of S each, one source of variation each (see :attr:`sources`).
 
     Attributes
     ----------
-    output_names, parameter_names, unknown_names : tuple of str
-    S : ndarray, shape (n_outputs, n_parameters)
-        dy/dX, equation (4.16).
-    dU_dX : ndarray, shape (n_unknowns, n_parameters)
-        -B^-1 A: how the unknowns move with the parameters.
-    tol, sigma : ndarray, shape (n_parameters,)
-        Tolerances and standard deviations (0 for exact parameters).
-    condition : float
-        Condition number of dh/dU made dimensionless, at this position.
-    dy_dq, dU_dq : ndarray, shape (n_outputs or n_unknowns, n_inputs)
-        How the outputs and unknowns move with the inputs: the direction of a
-        coupler point's path is dP/dq.
-    input_names : tuple of str
-    parameter_covariance : ndarray, shape (n_parameters, n_parameters)
-        Covariance of the parameters (their sigmas and correlations).
-    blocks : tuple of mechtol.model.clearances.Block
-        The random 2-D vectors among the parameters (joint clearances, position zones): two
-        columns of S each, one source of variation each (see :attr:`sources`).
+    worst_case : ndarray, shape (n_outputs,)
+        Half-width of each output's worst-case band, eq. (4.17), in its declared unit.
+    rss : ndarray, shape (n_outputs,)
+        Standard deviation of each output, eq. (4.18) (with correlations), in its declared unit.
+    covariance : ndarray, shape (n_outputs, n_outputs)
+        Output covariance S Sigma_X S^T, eqs. (4.19)-(4.20).
+    variance_components : ndarray, shape (n_outputs, n_parameters)
+        The terms S_ij^2 sigma_j^2 of eq. (4.18).
+    contribution : ndarray, shape (n_outputs, n_parameters)
+        Each parameter's own share of each output's variance (a fraction, not percent).
+    source_contribution : ndarray, shape (n_outputs, n_sources)
+        Each source's share (a toleranced parameter, or a block as a whole; see
+        :attr:`sources`).
+    correlation_contribution : ndarray, shape (n_outputs, n_pairs)
+        The share of each correlated pair (:attr:`correlated_pairs`), which may be negative.
+    toleranced : ndarray of bool, shape (n_parameters,)
+        The declared parameters that vary (a block's columns are not among them).
+
+    See Also
+    --------
+    sensitivity, sensitivity_along
+
+    Notes
+    -----
+    Wittwer 2001, Section 4.3: S is eq. (4.16), the worst case eq. (4.17), the RSS
+    variance eq. (4.18) and the covariance of a point eqs. (4.19)-(4.20). The percent
+    contribution S_ij^2 sigma_j^2 / sigma_i^2 is the thesis's Section 3.3.4. With
+    correlated parameters the variance is the parameters' own terms plus
+    2 S_ij S_ik Cov(X_j, X_k) for each correlated pair; only the two together make up
+    the variance, so the rows of :attr:`contribution` then do not sum to 1.
+
+    Examples
+    --------
+    A linear stack gap = a - b, tolerances 0.3 (sigma = tol/3 = 0.1 each):
+
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> s = mechtol.sensitivity(mechtol.solve(m))
+    >>> s.of("gap"), round(float(s.worst_case[0]), 12)
+    ({'a': 1.0, 'b': -1.0}, 0.6)
+    >>> bool(abs(s.rss[0] - 2 ** 0.5 * 0.1) < 1e-12), s.contribution.round(6).tolist()
+    (True, [[0.5, 0.5]])
     """
 
     output_names: tuple[str, ...]
@@ -135,7 +203,7 @@ class Sensitivity:
         return tuple(n for n, t in zip(self.parameter_names, self._own) if t) + tuple(b.name for b in self.blocks)
 
     def block_norms(self, rows: np.ndarray | None = None) -> np.ndarray:
-        """||(S_i,x, S_i,y)|| of each block, shape (n_outputs or rows, n_blocks): how far an output
+        """``||(S_i,x, S_i,y)||`` of each block, shape (n_outputs or rows, n_blocks): how far an output
         moves per unit length of the block's vector, in the direction that moves it most."""
         S = self.S if rows is None else np.atleast_2d(rows)
         return np.array([np.hypot(S[:, b.columns[0]], S[:, b.columns[1]]) for b in self.blocks]).T.reshape(
@@ -143,14 +211,14 @@ class Sensitivity:
 
     @property
     def worst_case(self) -> np.ndarray:
-        """Half-width of the worst-case band of each output, sum_j |S_ij| tol_j (4.17), plus the
-        support function of each block's disc, radius_k ||S_k||."""
+        """Half-width of the worst-case band of each output, sum_j ``|S_ij|`` tol_j (4.17), plus the
+        support function of each block's disc, radius_k ``||S_k||``."""
         return _worst_case(self.S, self.tol, self.blocks)
 
     def worst_case_of(self, row: np.ndarray, mask: np.ndarray | None = None) -> float:
         """The worst case of the combination ``row @ dX`` of the parameters' deviations (a row of
-        S, or u^T S for a direction u): sum_j |row_j| tol_j over ``mask`` (default: every parameter)
-        plus radius_k ||(row_kx, row_ky)|| for each block."""
+        S, or u^T S for a direction u): sum_j ``|row_j|`` tol_j over ``mask`` (default: every parameter)
+        plus radius_k ``||(row_kx, row_ky)||`` for each block."""
         row = np.asarray(row, dtype=float)
         linear = np.abs(row) @ (self.tol if mask is None else np.where(mask, self.tol, 0.0))
         return float(linear + sum(b.radius * math.hypot(row[b.columns[0]], row[b.columns[1]]) for b in self.blocks))
@@ -238,13 +306,63 @@ def _worst_case(S: np.ndarray, tol: np.ndarray, blocks) -> np.ndarray:
 
 
 def sensitivity(solution: Solution) -> Sensitivity:
-    """DLM sensitivities at an assembled position (equations 4.9-4.16).
+    """DLM sensitivities at an assembled position (thesis equations 4.9-4.16).
+
+    Linearises the equations h(X, U; q) = 0 and the outputs y = g(X, U; q) at the position
+    (A = dh/dX, B = dh/dU, C = dg/dX, D = dg/dU, all evaluated exactly by CasADi) and
+    returns S = C - D B^-1 A and dU/dX = -B^-1 A, with the input derivatives dy/dq and
+    dU/dq, converted to declared units. An explicit model (no unknowns) has S = C.
+    Sensitivities are given for every parameter, exact ones included; only the
+    toleranced ones contribute to the stack-ups. A warning is logged when dh/dU is
+    ill-conditioned.
+
+    Parameters
+    ----------
+    solution : Solution
+        The assembled position (from :func:`mechtol.solve`, or a sweep's
+        :meth:`~mechtol.Sweep.solution`).
+
+    Returns
+    -------
+    sensitivity : Sensitivity
+        S (dy/dX), dU/dX, dy/dq, dU/dq, the tolerances, sigmas and covariance of the
+        parameters, and the condition number, all in declared units; its properties give
+        the worst case, the RSS and the contributions.
 
     Raises
     ------
     SingularError
         dh/dU is singular at this position (a toggle): the sensitivities do not exist.
+    NonFiniteError
+        A sensitivity, a worst case or a variance is not finite (a square root of a
+        negative number, an overflow ... in the model's expressions there).
+    ArgumentError
+        ``solution`` is not a Solution (a Model must be solved first).
+
+    See Also
+    --------
+    sensitivity_along : the same at every position of a sweep.
+
+    Notes
+    -----
+    Wittwer 2001, Section 4.3.1: eqs. (4.9)-(4.16); the stack-ups are eqs. (4.17)-(4.20)
+    (see :class:`Sensitivity`).
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> s = mechtol.sensitivity(mechtol.solve(m))
+    >>> s.S.tolist(), s.dU_dX.tolist(), round(float(s.worst_case[0]), 12)
+    ([[1.0, -1.0]], [[1.0, -1.0]], 0.6)
+    >>> bool(abs(s.rss[0] - 2 ** 0.5 * 0.1) < 1e-12)      # RSS = sqrt(2) * 0.1
+    True
     """
+    if not isinstance(solution, Solution):
+        raise ArgumentError(f"sensitivity takes a Solution (mechtol.solve(model, at=...)), got "
+                            f"{type(solution).__name__}")
     c = solution.compiled
     return _from_linearization(c, linearize(c, solution.X, solution.U, solution.q), solution.q)
 
@@ -252,9 +370,47 @@ def sensitivity(solution: Solution) -> Sensitivity:
 def sensitivity_along(sweep: Sweep) -> list[Sensitivity]:
     """DLM sensitivities at every position of a sweep, from one batched linearization.
 
-    The linearization Function is mapped over the positions (one CasADi call);
-    the small dense solves are batched. The condition numbers are the sweep's own
+    The same as :func:`sensitivity` at each position of ``sweep``, in order, but faster:
+    the linearization Function is mapped over the positions (one CasADi call) and the
+    small dense solves are batched. The condition numbers are the sweep's own
     (:func:`~mechtol.solver.assembly.sweep` computed them at these very positions).
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The positions (from :func:`mechtol.sweep`).
+
+    Returns
+    -------
+    sensitivities : list of Sensitivity
+        One per position of the sweep, in its order, in declared units.
+
+    Raises
+    ------
+    SingularError
+        dh/dU is singular at a position of the sweep (the first such one is named).
+    NonFiniteError
+        A sensitivity, a worst case or a variance is not finite at a position.
+
+    Notes
+    -----
+    Wittwer 2001, Section 4.3.1, eq. (4.16) at every position (Section 4.4.2 evaluates the
+    DLM error at 100 crank positions of a cycle).
+
+    Examples
+    --------
+    A slider-crank, x = r2 cos(theta2) + sqrt(r3^2 - (r2 sin(theta2))^2): dx/dr2 is
+    +1 at theta2 = 0, -r2/x at 90 deg and -1 at 180 deg:
+
+    >>> import mechtol
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 1.0, tol=0.03); _ = m.parameter("r3", 3.0, tol=0.03)
+    >>> _ = m.input("theta2", 90, unit="deg")
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x")
+    >>> along = mechtol.sensitivity_along(mechtol.sweep(m, "theta2", [0, 90, 180]))
+    >>> [s.S.round(6).tolist() for s in along]
+    [[[1.0, 1.0]], [[-0.353553, 1.06066]], [[-1.0, 1.0]]]
     """
     c = sweep.model.compiled
     n = len(sweep)

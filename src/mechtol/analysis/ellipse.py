@@ -67,7 +67,7 @@ def sigma_level_of_probability(p: float, dof: int = 2) -> float:
 
 
 def path_normal(tangent) -> np.ndarray:
-    """The unit normal of a planar path from its tangent dP/dq: (-t_y, t_x) / |t|.
+    """The unit normal of a planar path from its tangent dP/dq: (-t_y, t_x) / ``|t|``.
 
     ``tangent`` has shape (2,) or (n, 2) (one row per position). NaN where the tangent
     is zero: the point does not move there and its path has no normal.
@@ -83,12 +83,81 @@ def path_normal(tangent) -> np.ndarray:
 class Ellipse:
     """The bivariate normal model of a point: centre (nominal position) and covariance.
 
-    Attributes
+    The DLM's model of a planar point's position error (thesis Section 4.4): its
+    contours of equal probability are ellipses with semi-axes n sigma1 and n sigma2 for
+    the sigma level n, rotated by ``theta_R``. The methods give the n-sigma contour
+    (:meth:`contour`), the sigma level of a point (:meth:`sigma_level`, its Mahalanobis
+    distance from the centre), which points lie inside a contour (:meth:`inside`) and the
+    largest error normal to the point's path (:meth:`max_normal_error`). The probability
+    of lying inside the n-sigma contour is chi-square with 2 degrees of freedom at n^2
+    (:func:`mechtol.analysis.ellipse.contour_yield`: 98.889 % for n = 3).
+
+    Parameters
     ----------
     center : ndarray, shape (2,)
+        The nominal position of the point (absolute), in the outputs' declared length unit.
     covariance : ndarray, shape (2, 2)
-    names : tuple of str
+        V = [[Vx, Vxy], [Vxy, Vy]], in that unit squared: thesis eq. (4.19), from the DLM
+        as S Sigma_X S^T (:attr:`mechtol.Sensitivity.covariance`).
+    names : tuple of str, default ("x", "y")
         The two outputs, e.g. ("P.x", "P.y").
+
+    Attributes
+    ----------
+    Vx : float
+        ``covariance[0, 0]``, the variance of x (unit squared).
+    Vy : float
+        ``covariance[1, 1]``, the variance of y (unit squared).
+    Vxy : float
+        ``covariance[0, 1]``, the covariance of x and y (unit squared), eq. (4.20).
+    V1 : float
+        Major principal variance, eq. (4.21) (unit squared).
+    V2 : float
+        Minor principal variance, eq. (4.22), clipped at 0 against round-off.
+    sigma1 : float
+        sqrt(V1): the major semi-axis of the 1-sigma contour (length unit).
+    sigma2 : float
+        sqrt(V2): the minor semi-axis of the 1-sigma contour (length unit).
+    theta_R : float
+        Rotation, eq. (4.23) with atan2, in radians: the angle from the +y axis to the major
+        axis, measured towards +x (clockwise); the major axis points along
+        (sin theta_R, cos theta_R).
+    axes : tuple of ndarray
+        Unit vectors of the (major, minor) axes in the x-y frame.
+
+    Notes
+    -----
+    Wittwer 2001, Section 4.4.1: eqs. (4.19)-(4.23) for the covariance, principal variances
+    and rotation, (4.25) for the contour and (4.26)-(4.27) for the maximum normal error;
+    the yield is chi-square with 2 degrees of freedom. With atan2, ``theta_R`` always lands
+    on the major axis, never the minor one (the ambiguity the thesis notes for the plain
+    arctangent). An Ellipse is usually made by :func:`mechtol.compare` (its ``ellipse``,
+    for the model's point) or :func:`mechtol.analysis.ellipse.ellipse`.
+
+    Examples
+    --------
+    A point P = (a, b) with sigma_a = 0.1 and sigma_b = 0.2 (tol/3): the major axis is +y.
+
+    >>> import math
+    >>> import mechtol
+    >>> m = mechtol.Model("point")
+    >>> _ = m.parameter("a", 2.0, tol=0.3); _ = m.parameter("b", 1.0, tol=0.6)
+    >>> _ = m.output("P", vector=["a @ 0", "b @ pi/2"])
+    >>> e = mechtol.compare(mechtol.solve(m), methods=["dlm"]).ellipse
+    >>> e.names, round(e.sigma1, 6), round(e.sigma2, 6), round(math.degrees(e.theta_R), 6)
+    (('P.x', 'P.y'), 0.2, 0.1, 0.0)
+    >>> e.contour(n=3, num=5).round(6).tolist()
+    [[2.3, 1.0], [2.0, 1.6], [1.7, 1.0], [2.0, 0.4], [2.3, 1.0]]
+    >>> round(e.sigma_level([2.3, 1.0]), 6), e.inside([[2.29, 1.0], [2.31, 1.0]], n=3).tolist()
+    (3.0, [True, False])
+
+    The 3-sigma error normal to a path at 45 deg is 3 sqrt(u^T V u), u = (-1, 1)/sqrt(2):
+
+    >>> import numpy as np
+    >>> e = mechtol.Ellipse(np.array([2.0, 1.0]), np.array([[0.01, 0.0], [0.0, 0.04]]), ("P.x", "P.y"))
+    >>> distance, _ = e.max_normal_error([1.0, 1.0], n=3)
+    >>> bool(abs(distance - 3 * math.sqrt((0.01 + 0.04) / 2)) < 1e-12)
+    True
     """
 
     center: np.ndarray

@@ -21,7 +21,7 @@ the copula map's second derivative in it for non-normal inputs. Signs as OpenTUR
 limit-state function G (G < 0 fails) and alpha = -grad G / |grad G| the unit normal into
 failure, beta = alpha . u*, kappa_i are the eigenvalues of the tangent projection of
 grad^2 G / |grad G|, positive where the failure domain is convex (its probability below
-FORM's). SORM, per design point (Breitung 1984; Hohenbichler and Rackwitz 1988; Tvedt 1990):
+FORM's). SORM, per design point (Breitung 1984; Hohenbichler and Rackwitz 1988; Tvedt 1990)::
 
     Breitung      Phi(-beta) prod (1 + beta kappa_i)^(-1/2)
     Hohenbichler  Phi(-beta) prod (1 + rho kappa_i)^(-1/2),  rho = phi(beta) / Phi(-beta)
@@ -57,7 +57,7 @@ import numpy as np
 from scipy import integrate, special
 
 from .. import solver_options
-from ..errors import MechtolError, SolveError
+from ..errors import ArgumentError, MechtolError, SolveError
 from ..model.distributions import standard_map, to_parameters
 from ..solver.assembly import Solution, solution_of
 from ..solver.batch import solve_many
@@ -87,27 +87,66 @@ FAILURE_STARTS = 4
 class MostProbablePoint:
     """One design point of one limit of one output (FORM, and SORM at that point).
 
-    Attributes
+    The point ``u*`` of the limit surface y(u) = limit nearest the origin of standard normal
+    space (locally), with the geometry SORM needs there: the unit normal ``alpha`` and the
+    principal curvatures. FORM's probability is Phi(-beta); SORM corrects it for the
+    curvatures by three formulas.
+
+    Parameters
     ----------
-    output, limit, side : str, float, str
-        ``side`` "upper" (failure: output > limit) or "lower" (output < limit).
+    output : str
+        The output.
+    limit : float
+        Its limit, in the output's declared unit.
+    side : str
+        ``"upper"`` (failure: output > limit) or ``"lower"`` (output < limit).
     beta : float
-        The reliability index alpha . u*: the distance of the design point from the origin of
-        standard normal space (negative if the mean design already fails).
+        The reliability index ``alpha . u*``: the distance of the design point from the origin
+        of standard normal space (negative if the mean design already fails).
     probability : float
         FORM's Phi(-beta).
     u : ndarray
-        The point in standard normal space; ``parameters``: it in declared units.
+        The point in standard normal space, one entry per toleranced parameter.
+    parameters : dict of str to float
+        The point in parameter space: each toleranced parameter's value there, in its
+        declared unit.
     status : str
         IPOPT's return status.
-    alpha : ndarray
-        The unit normal of the limit surface at u*, pointing into failure.
-    curvatures : ndarray
-        The principal curvatures of the limit surface at u* (n - 1 of them; OpenTURNS' sign:
+    alpha : ndarray or None, default None
+        The unit normal of the limit surface at ``u*``, pointing into failure.
+    curvatures : ndarray or None, default None
+        The principal curvatures of the limit surface at ``u*`` (n - 1 of them; OpenTURNS' sign:
         positive where the failure domain is convex).
-    breitung, hohenbichler, tvedt : float or None
+    breitung, hohenbichler, tvedt : float or None, default None
         SORM's probability at this point by each formula; None where a formula does not apply
         (``sorm_note`` says why).
+    sorm_note : str or None, default None
+        Why a SORM formula does not apply (the mean design fails, or a curvature below
+        -1/(beta + 1)); None when all three apply.
+
+    Notes
+    -----
+    Breitung 1984: Phi(-beta) prod (1 + beta kappa_i)^(-1/2); Hohenbichler and Rackwitz 1988:
+    beta replaced by rho = phi(beta) / Phi(-beta); Tvedt 1990: a three-term formula (the module
+    docstring of :mod:`mechtol.analysis.form` gives all three).
+
+    Examples
+    --------
+    y = a^2 - b with a, b ~ N(0, 0.1): failure y > 0.3 lies below the parabola
+    u_b = 0.1 u_a^2 - 3 in standard normal space. Its design point is u = (0, -3), beta 3,
+    and the surface's curvature there is -0.2 (the failure domain is not convex: SORM's
+    probability is above FORM's):
+
+    >>> import numpy as np, mechtol
+    >>> from scipy.special import ndtr
+    >>> m = mechtol.Model("parabola")
+    >>> _ = m.parameter("a", 0.0, tol=0.3); _ = m.parameter("b", 0.0, tol=0.3)
+    >>> _ = m.unknown("y", 1.0); _ = m.equation("y = a**2 - b"); _ = m.output("y", "y")
+    >>> p = mechtol.form(mechtol.solve(m), "y", 0.3)
+    >>> p.side, round(p.beta, 6), bool(np.allclose(p.u, [0.0, -3.0])), p.curvatures.round(6).tolist()
+    ('upper', 3.0, True, [-0.2])
+    >>> bool(abs(p.breitung - ndtr(-3.0) / (1 + 3.0 * -0.2) ** 0.5) < 1e-9), p.probability < p.tvedt
+    (True, True)
     """
 
     output: str
@@ -130,10 +169,51 @@ class MostProbablePoint:
 class DesignPoints:
     """Every design point found of one limit (most probable first), and what the search met.
 
-    ``saddles`` are the stationary points that are not minima (beta of each); ``starts`` how many
-    searches ran, ``failed`` IPOPT's status of each that did not converge or whose point would not
-    assemble; ``form`` and ``sorm`` the limit's probability (the union of its points' half-spaces;
-    SORM None where Tvedt's formula does not apply at some point).
+    What :func:`design_points` returns. ``saddles`` are the stationary points that are not
+    minima (beta of each); ``starts`` how many searches ran, ``failed`` IPOPT's status of each
+    that did not converge or whose point would not assemble; ``form`` and ``sorm`` the limit's
+    probability (the union of its points' half-spaces; SORM None where Tvedt's formula does
+    not apply at some point).
+
+    Parameters
+    ----------
+    output : str
+        The output.
+    limit : float
+        Its limit, in the output's declared unit.
+    side : str
+        ``"upper"`` (failure: output > limit) or ``"lower"`` (output < limit).
+    points : list of MostProbablePoint
+        Every distinct design point found, by increasing beta.
+    saddles : list of float, optional
+        Default empty. The beta of each stationary point that is a saddle of the distance, not a design point.
+    starts : int, default 0
+        How many searches ran.
+    failed : list of str, optional
+        Default empty. Why each failed search failed: IPOPT's status, or a note such as "the point does not
+        assemble".
+    form : float, default nan
+        FORM's probability of the limit: 1 - Phi_m(beta; R), the union of the points'
+        half-spaces, R_ij = alpha_i . alpha_j.
+    sorm : float or None, default None
+        The same union with each point's equivalent beta -Phi^-1(P_Tvedt); None where Tvedt's
+        formula does not apply at some point.
+
+    Examples
+    --------
+    y = a^2 with a ~ N(0, 0.1) exceeds 0.04 where abs(a) > 0.2: two design points, u = 2 and
+    u = -2, and the union of their half-spaces is exactly 2 Phi(-2):
+
+    >>> import mechtol
+    >>> from scipy.special import ndtr
+    >>> m = mechtol.Model("square")
+    >>> _ = m.parameter("a", 0.0, tol=0.3)
+    >>> _ = m.unknown("y", 1.0); _ = m.equation("y = a**2"); _ = m.output("y", "y")
+    >>> found = mechtol.design_points(mechtol.solve(m), "y", 0.04, side="upper")
+    >>> sorted(round(p.parameters["a"], 6) for p in found.points), [round(p.beta, 6) for p in found.points]
+    ([-0.2, 0.2], [2.0, 2.0])
+    >>> bool(abs(found.form - 2 * ndtr(-2.0)) < 1e-12), found.saddles
+    (True, [])
     """
 
     output: str
@@ -373,15 +453,80 @@ def design_points(solution: Solution, output: str, limit: float, *, side: str | 
                   at: Mapping[str, float] | None = None, reference: Solution | None = None) -> DesignPoints:
     """Every design point of ``output`` at ``limit`` that the multi-start search finds, with SORM at each.
 
-    ``side`` "lower" (failure: output < limit) or "upper"; by default the side of the limit away from
-    the mean design's output. ``starts``: points of standard normal space to start from besides the
-    built-in ones; ``failures``: standard normal samples (rows) known to fail, whose nearest to the
-    origin are tried as starts (a Monte Carlo's).
+    A design point is a point of the limit surface y(u) = limit nearest the origin of standard
+    normal space locally: a minimum of ``u.u / 2`` subject to h(X(u), U) = 0 and y = limit,
+    found by IPOPT, re-assembled, and kept only if its reduced Hessian is positive definite
+    (1 + beta kappa_i > 0 for every principal curvature). A stationary point that is a saddle
+    is not kept; the search restarts from it along its directions of negative curvature. The
+    searches start from the DLM's linear estimate, both signs of each parameter's axis (each
+    ray followed through the nonlinear equations to where it first crosses the limit), the
+    failed samples nearest the origin (``failures``) and ``starts``.
+
+    Parameters
+    ----------
+    solution : Solution or Model
+        The position (the inputs at which the limit is studied).
+    output : str
+        The output's name.
+    limit : float
+        The limit, in the output's declared unit.
+    side : {"lower", "upper"}, optional
+        "lower" (failure: output < limit) or "upper"; by default the side of the limit away
+        from the mean design's output.
+    starts : sequence of sequence of float, optional
+        Points of standard normal space (one entry per toleranced parameter) to start from
+        besides the built-in ones; default none.
+    failures : ndarray, optional
+        Standard normal samples (rows, one column per toleranced parameter) known to fail,
+        whose nearest to the origin (at most four, at least 60 degrees apart) are tried as
+        starts: a Monte Carlo's (``MonteCarlo.normals``).
+    at : mapping of str to float, optional
+        With a Model only: the input values, in each input's declared unit.
+    reference : Solution, optional
+        With a Model only: a position already solved
+        (:func:`mechtol.solver.assembly.solution_of`).
+
+    Returns
+    -------
+    DesignPoints
+        ``points`` (each a :class:`MostProbablePoint`, by increasing beta), the ``saddles``
+        met, the searches' ``starts`` and ``failed`` statuses, and the limit's ``form`` and
+        ``sorm`` probabilities (the union of the points' half-spaces).
 
     Raises
     ------
     SolveError
         No start converged to a design point that assembles.
+    ArgumentError
+        ``side`` is neither "upper" nor "lower".
+    MechtolError
+        No parameter is toleranced, or more than eight design points were found (their union
+        is not computed).
+    ProblemError
+        ``output`` is not an output of the model.
+    SingularError
+        The position is a toggle: no DLM estimate to start from.
+
+    Notes
+    -----
+    Signs as OpenTURNS': G = y - limit (lower side) or limit - y (upper), G < 0 fails; alpha the
+    unit normal into failure, beta = alpha . u. SORM at each point by Breitung 1984,
+    Hohenbichler and Rackwitz 1988 and Tvedt 1990; the union of several points as a series
+    system, P = 1 - Phi_m(beta; R) with R_ij = alpha_i . alpha_j.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> from scipy.special import ndtr
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> found = mechtol.design_points(mechtol.solve(m), "gap", 6.4)
+    >>> point = found.points[0]
+    >>> found.side, len(found.points), {k: round(v, 6) for k, v in point.parameters.items()}
+    ('upper', 1, {'a': 10.2, 'b': 3.8})
+    >>> bool(abs(found.form - ndtr(-0.4 / (2 ** 0.5 * 0.1))) < 1e-12), found.sorm == found.form
+    (True, True)
     """
     ref = solution_of(solution, at, reference=reference)
     model, c = ref.model, ref.compiled
@@ -390,7 +535,7 @@ def design_points(solution: Solution, output: str, limit: float, *, side: str | 
     if side is None:
         side = "upper" if limit > y0 else "lower"
     if side not in ("upper", "lower"):
-        raise MechtolError(f"side must be 'upper' or 'lower', got {side!r}")
+        raise ArgumentError(f"side must be 'upper' or 'lower', got {side!r}")
     sign = 1.0 if side == "lower" else -1.0             # G = sign (y - limit): G < 0 fails
     solver, n = _form_nlp(model, output)
     if n == 0:
@@ -473,13 +618,61 @@ def form(solution: Solution, output: str, limit: float, *, at: Mapping[str, floa
          reference: Solution | None = None) -> MostProbablePoint:
     """The most probable design point of output = limit (the smallest beta of :func:`design_points`).
 
-    min |u|^2 / 2 subject to h(X(u), U) = 0 and y(X(u), U) = limit, from several starts; which
-    side fails is where the limit lies from the mean design's output. IPOPT's status is checked
-    and the point re-assembled.
+    min ``u.u / 2`` subject to h(X(u), U) = 0 and y(X(u), U) = limit, from several starts;
+    which side fails is where the limit lies from the mean design's output. IPOPT's status
+    is checked and the point re-assembled. Its ``probability`` Phi(-beta) is FORM's
+    first-order estimate of the limit's probability; SORM's three estimates at the point come
+    with it.
+
+    Parameters
+    ----------
+    solution : Solution or Model
+        The position (the inputs at which the limit is studied).
+    output : str
+        The output's name.
+    limit : float
+        The limit, in the output's declared unit.
+    at : mapping of str to float, optional
+        With a Model only: the input values, in each input's declared unit.
+    reference : Solution, optional
+        With a Model only: a position already solved
+        (:func:`mechtol.solver.assembly.solution_of`).
+
+    Returns
+    -------
+    MostProbablePoint
+        The design point of smallest beta: ``beta``, ``probability`` Phi(-beta), the point
+        ``u`` and its ``parameters`` (declared units), ``alpha``, the ``curvatures`` and
+        SORM's ``breitung``, ``hohenbichler`` and ``tvedt``. For a limit with several design
+        points, :func:`design_points` gives them all and their union.
 
     Raises
     ------
     SolveError
         No start converged to a design point that assembles.
+    MechtolError
+        No parameter is toleranced.
+    ProblemError
+        ``output`` is not an output of the model.
+
+    Notes
+    -----
+    The first-order reliability method; SORM as Breitung 1984,
+    Hohenbichler and Rackwitz 1988, Tvedt 1990.
+
+    Examples
+    --------
+    For a linear stack FORM is exact: beta = 0.3 / (sqrt(2) 0.1), P = Phi(-beta):
+
+    >>> import mechtol
+    >>> from scipy.special import ndtr
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> p = mechtol.form(mechtol.solve(m), "gap", 5.7)
+    >>> p.side, round(p.beta, 6) == round(0.3 / (2 ** 0.5 * 0.1), 6), p.u.round(6).tolist()
+    ('lower', True, [-1.5, 1.5])
+    >>> bool(abs(p.probability - ndtr(-0.3 / (2 ** 0.5 * 0.1))) < 1e-12), p.status
+    (True, 'Solve_Succeeded')
     """
     return design_points(solution, output, limit, at=at, reference=reference).points[0]

@@ -53,19 +53,39 @@ __all__ = ["SecondOrder", "second_order", "implicit_derivatives"]
 class SecondOrder:
     """Second-order moments of the outputs, declared units.
 
-    Attributes
+    The record :func:`second_order` returns: each output's mean and standard deviation from
+    its second-order expansion y ~ y0 + g^T d + 1/2 d^T H d about the parameters' means,
+    beside the first-order (DLM) standard deviation. Every array has one entry per output,
+    in that output's declared unit.
+
+    Parameters
     ----------
-    output_names : tuple
-    nominal : ndarray
-        y at the parameters' means.
-    mean : ndarray
+    output_names : tuple of str
+        The outputs, in the order of the arrays.
+    nominal : ndarray, shape (n_outputs,)
+        y at the parameters' means (y0).
+    mean : ndarray, shape (n_outputs,)
         Second-order mean, nominal + mean_shift.
-    mean_shift : ndarray
-        1/2 tr(H Sigma).
-    std : ndarray
+    mean_shift : ndarray, shape (n_outputs,)
+        1/2 tr(H Sigma): how far the mean moves from the nominal.
+    std : ndarray, shape (n_outputs,)
         Second-order standard deviation.
-    first_order_std : ndarray
-        sqrt(g^T Sigma g): the DLM's.
+    first_order_std : ndarray, shape (n_outputs,)
+        sqrt(g^T Sigma g): the DLM's (the RSS of :attr:`mechtol.Sensitivity.rss`).
+
+    Examples
+    --------
+    y = x^2 about x = 2, sigma = 0.1: the mean moves by sigma^2 and the variance is
+    4 mu^2 sigma^2 + 2 sigma^4:
+
+    >>> import mechtol
+    >>> m = mechtol.Model("square")
+    >>> _ = m.parameter("x", 2.0, sigma=0.1); _ = m.output("y", "x^2")
+    >>> r = mechtol.second_order(mechtol.solve(m))
+    >>> round(float(r.nominal[0]), 12), round(float(r.mean[0]), 12), round(float(r.mean_shift[0]), 12)
+    (4.0, 4.01, 0.01)
+    >>> round(float(r.std[0]) ** 2, 12), round(float(r.first_order_std[0]), 12)
+    (0.1602, 0.4)
     """
 
     output_names: tuple
@@ -102,13 +122,66 @@ def implicit_derivatives(subject: Solution | Model, solution: Solution | None = 
 
 def second_order(solution: Solution | Model, at: Mapping[str, float] | None = None, *,
                  reference: Solution | None = None) -> SecondOrder:
-    """Mean shift and variance of every output to second order about ``solution`` (see the
-    module docstring; ``(model, at)`` and ``reference=`` as in :func:`mechtol.solver.assembly.solution_of`).
+    """Mean shift and variance of every output to second order about ``solution``.
+
+    Each output is expanded to second order in the parameters' deviations d = X - mu
+    through the implicit solution U(X): y ~ y0 + g^T d + 1/2 d^T H d, with the gradient g
+    and the Hessian H of y(X) = g(X, U(X)) exact (CasADi differentiates through the
+    rootfinder). For E[d] = 0 and Cov(d) = Sigma:
+
+    - E[y] = y0 + 1/2 tr(H Sigma);
+    - Var[y] = g^T Sigma g + E[(g^T d)(d^T H d)] + 1/4 Var(d^T H d);
+    - normal parameters (correlated or not): the middle term vanishes and
+      Var(d^T H d) = 2 tr((H Sigma)^2);
+    - independent parameters of any distribution: the middle term is sum_j g_j H_jj m3_j
+      and Var(d^T H d) = sum_j H_jj^2 (m4_j - sigma_j^4) + 2 sum_{j != k} H_jk^2 sigma_j^2
+      sigma_k^2, m3_j and m4_j each distribution's third and fourth central moments.
+
+    Correlated parameters of which one is not normal are refused.
+
+    Parameters
+    ----------
+    solution : Solution or Model
+        The position (from :func:`mechtol.solve`): the expansion is about the parameters'
+        means there. A Model is the first API's way, solved at ``at`` (or rebound to
+        ``reference``; see :func:`mechtol.solver.assembly.solution_of`).
+    at : mapping of str to float, optional
+        With a Model only: the input values, in each input's declared unit (default: the
+        declared values).
+    reference : Solution, optional
+        With a Model only: a solution already solved, whose position is used.
+
+    Returns
+    -------
+    moments : SecondOrder
+        The nominal, second-order mean, mean shift, second-order and first-order standard
+        deviations of every output, in each output's declared unit.
 
     Raises
     ------
     MechtolError
-        Correlated parameters of which one is not normal.
+        Correlated parameters of which one is not normal (their copula's moments are not
+        carried), or a model with joint clearances or position zones (use Monte Carlo).
+    ArgumentError
+        ``solution`` is neither a Solution nor a Model, or ``at``/``reference`` come with
+        a Solution.
+    SolveError
+        A Model that does not assemble at ``at``.
+
+    Notes
+    -----
+    Not in the thesis, which linearises (a first-order Taylor series, Wittwer 2001,
+    Section 4.3.1): ``first_order_std`` is its RSS, eq. (4.18); the mean shift and the
+    second-order variance are the next terms of the same expansion.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("square")
+    >>> _ = m.parameter("x", 2.0, sigma=0.1); _ = m.output("y", "x^2")
+    >>> r = mechtol.second_order(mechtol.solve(m))
+    >>> round(float(r.mean_shift[0]), 12), round(float(r.std[0]) ** 2, 12)  # sigma^2; 4 mu^2 sigma^2 + 2 sigma^4
+    (0.01, 0.1602)
     """
     ref = solution_of(solution, at, reference=reference)
     model, c = ref.model, ref.compiled

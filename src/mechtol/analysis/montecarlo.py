@@ -109,38 +109,53 @@ def sample(model: Model, samples: int, seed: int | tuple[int, ...], sampling: st
 
 @dataclass(frozen=True)
 class MonteCarlo:
-    """A Monte Carlo run at one position, declared units.
+    """A Monte Carlo run at one position: statistics of the outputs, in declared units.
 
-    Attributes
+    What :func:`monte_carlo` returns: the parameter sets drawn, how many assembled and how
+    the others failed, and the running statistics of the solved samples (mean, covariance,
+    moment ratios, histograms, contour counts), merged block by block. Every statistic is
+    of the solved samples only; a failed sample is counted in ``failed``, never used as a
+    number.
+
+    Parameters
     ----------
     samples : int
         Parameter sets drawn.
     solved : int
         Sets assembled (on the nominal branch).
-    failed : dict
+    failed : dict of str to int
         Sets that failed, by kind (``not_converged``, ``branch_jump``, ``no_assembly``).
-    recovered : dict
+    recovered : dict of str to int
         Sets that batched Newton missed but continuation from the nominal design
-        reached, by their first-pass kind.
+        reached, by their first-pass kind (``not_converged``, ``branch_jump``).
     output_names : tuple of str
+        Every output of the model: the order of ``nominal``, ``mean`` and the other arrays.
     nominal : ndarray
-        Outputs of the nominal design.
-    mean, std : ndarray
-        Of the solved samples.
+        Outputs of the nominal design (n_outputs,), in each output's declared unit.
+    mean : ndarray
+        Mean of the solved samples (n_outputs,), declared units; NaN when none solved.
+    std : ndarray
+        Standard deviation of the solved samples (n_outputs,), declared units, with n - 1 in
+        the denominator; NaN when fewer than two solved.
     covariance : ndarray
-    inside : dict
+        Sample covariance of the outputs (n_outputs x n_outputs), declared units squared.
+    inside : dict of float to tuple of float
         n -> (fraction, low, high): fraction of the solved samples inside the
         n-sigma contour of the DLM model of ``ellipse_outputs``, with its 95 %
-        Wilson interval.
-    expected : dict
+        Wilson interval (NaN where the DLM covariance of those outputs is singular).
+    expected : dict of float to float
         n -> the probability the linear model predicts for that contour
         (chi-square with as many degrees of freedom as ``ellipse_outputs``).
     ellipse_outputs : tuple of str
+        The outputs whose joint DLM model defines the contours.
+    seed : int or tuple of int
+        The seed the samples were drawn from.
     values : ndarray or None
-        The solved samples' outputs (solved x n_outputs), when asked for.
-    seed : int
+        The solved samples' outputs (solved x n_outputs, declared units), when asked for
+        (``keep_samples``); default None.
     histograms : dict
-        output -> (edges, counts) over nominal -+ 6 first-order sigmas (kept in constant memory).
+        output -> (edges, counts) over nominal -+ 6 first-order sigmas (121 edges, kept in
+        constant memory); an output whose first-order sigma is 0 has none. Default empty.
     no_assembly : dict or None
         Where the samples that cannot be assembled lie (None when every one assembled):
         ``samples``; ``reached``, the fraction of the way from the nominal design to the
@@ -148,14 +163,48 @@ class MonteCarlo:
         toleranced parameter the failed samples' standardised deviation z = (X - mean)/sigma
         (``mean_z``, ``sd_z``) and its value where they stopped (``mean_z_reached``): which
         parameters push the mechanism out of assembly, and where its boundary lies.
-    skewness, kurtosis : ndarray
-        Of each output's solved samples: the moment ratios m3/m2^1.5 and m4/m2^2 (a normal
-        output has 0 and 3), merged block by block.
+    skewness : ndarray or None
+        Of each output's solved samples: the moment ratio m3/m2^1.5 (a normal output has 0),
+        merged block by block.
+    kurtosis : ndarray or None
+        Of each output's solved samples: the moment ratio m4/m2^2 (a normal output has 3).
     sampling : str
-        The design the samples were drawn in (:mod:`mechtol.solver.sampling`).
+        The design the samples were drawn in (:mod:`mechtol.solver.sampling`); default
+        ``"random"``.
     normals : ndarray or None
-        The solved samples' standard normals (solved x draws, rows as ``values``), when asked for:
-        where a failed one lies in standard normal space (FORM starts from the nearest).
+        The solved samples' standard normals (solved x draws, rows as ``values``: one column
+        per toleranced parameter, then two per joint clearance or position zone), when asked
+        for: where a failed one lies in standard normal space (FORM starts from the nearest).
+
+    Attributes
+    ----------
+    failure_rate : float
+        The fraction of the samples that did not assemble, 1 - solved / samples.
+
+    Notes
+    -----
+    ``inside`` and ``expected`` are the comparison of Wittwer 2001, Section 4.4.2 (the contours
+    of Section 4.4.1): of 100,000 nonlinear Monte Carlo solutions of the Fig. 4.1 mechanism
+    98.876 % fell inside the 3-sigma bivariate ellipse of the DLM, where the chi-square
+    distribution (2 degrees of freedom) expects 98.889 %.
+
+    Examples
+    --------
+    >>> import numpy as np, mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> mc = mechtol.monte_carlo(mechtol.solve(m), samples=5000, seed=1, keep_samples=True)
+    >>> mc.output_names, mc.values.shape, mc.normals.shape, mc.failure_rate
+    (('gap',), (5000, 1), (5000, 2), 0.0)
+
+    Each sample is a = 10 + 0.1 u_a, b = 4 + 0.1 u_b (sigma = tol / 3), so gap = 6 + 0.1 (u_a - u_b):
+
+    >>> bool(np.allclose(mc.values[:, 0], 6.0 + 0.1 * (mc.normals[:, 0] - mc.normals[:, 1])))
+    True
+    >>> edges, counts = mc.histograms["gap"]
+    >>> len(edges), int(counts.sum())
+    (121, 5000)
     """
 
     samples: int
@@ -199,6 +248,13 @@ def monte_carlo(solution: Solution | Model, at: Mapping[str, float] | None = Non
                 backend: str = "local", scheduler: str | None = None, sampling: str = "random") -> MonteCarlo:
     """Monte Carlo of the outputs about ``solution``, through the nonlinear equations.
 
+    Parameter sets are drawn from the parameters' distributions (a Gaussian copula, see
+    :mod:`mechtol.model.distributions`), and every set is assembled with the full nonlinear
+    equations at the inputs of ``solution``, starting from it (batched Newton, every column
+    checked, failures retried by continuation). A set that does not assemble, does not
+    converge or lands on another branch is counted by kind in ``failed``, never returned as
+    a number.
+
     The samples are drawn, solved and summarised in blocks of :data:`BLOCK`; the
     blocks' running statistics (mean, co-moments, contour counts, histograms,
     failures) are merged in block order, so memory stays constant as ``samples``
@@ -208,28 +264,91 @@ def monte_carlo(solution: Solution | Model, at: Mapping[str, float] | None = Non
 
     Parameters
     ----------
-    solution : Solution
+    solution : Solution or Model
         The nominal position: the samples are solved at its inputs, starting from it.
         (``monte_carlo(model, at)`` and ``reference=`` are the first API's way of saying
         where; see :func:`mechtol.solver.assembly.solution_of`.)
-    samples : int
+    at : mapping of str to float, optional
+        With a Model only: the input values, in each input's declared unit (e.g. deg).
+    samples : int, default 100_000
         Number of parameter sets.
-    seed : int or tuple of int
-        The same seed gives the same numbers.
-    levels : sequence of float
-        Sigma levels n whose contours are counted (``inside``).
+    seed : int or tuple of int, default 0
+        The same seed gives the same numbers (whatever the backend and however the blocks
+        are split): block b is drawn from ``SeedSequence(seed).spawn(...)[b]``.
+    levels : sequence of float, optional
+        Sigma levels n whose contours are counted (``inside``); default ``(3.0,)``.
     ellipse_outputs : sequence of str, optional
         Outputs whose joint DLM model defines the contours; default: the first
         vector output (a point), else all outputs.
-    keep_samples : bool
-        Keep the outputs of every solved sample (for plots).
-    retry : bool
+    keep_samples : bool, default False
+        Keep the outputs of every solved sample (for plots), and their standard normals
+        (``values`` and ``normals`` of the result).
+    retry : bool, default True
         Retry failed samples by continuation from the nominal design.
+    reference : Solution, optional
+        With a Model only: a position already solved (of this model or of one with the same
+        names), at which the model's tolerances are sampled.
     progress : callable, optional
-        Called as ``progress(done, total, failed)`` after each block.
-    sampling : {"random", "lhs", "qmc"}
+        Called as ``progress(done, total, failed)`` (sample counts) after each batch of
+        blocks.
+    backend : {"local", "dask"}, default "local"
+        Where the blocks are solved: in this process, or on a Dask cluster.
+    scheduler : str, optional
+        With ``backend="dask"``: the address of the Dask scheduler; default a local cluster.
+    sampling : {"random", "lhs", "qmc"}, default "random"
         The design of each block's draws (:mod:`mechtol.solver.sampling`): independent, a Latin
         hypercube, or a scrambled Sobol sequence.
+
+    Returns
+    -------
+    MonteCarlo
+        The run: ``solved`` and ``failed`` counts, the solved samples' ``mean``, ``std``,
+        ``covariance``, ``skewness`` and ``kurtosis`` (each output's declared unit), the
+        fractions ``inside`` each contour beside the linear model's ``expected`` ones, and
+        (``keep_samples``) the samples themselves.
+
+    Raises
+    ------
+    ArgumentError
+        ``samples`` is not a positive integer, ``seed``, ``sampling`` or ``backend`` is not one
+        mechtol knows, or ``at``/``reference`` come with a Solution.
+    ProblemError
+        A name of ``ellipse_outputs`` is not an output.
+    SingularError
+        The nominal position is a toggle: the DLM (contours, histogram ranges) does not exist.
+    MechtolError
+        ``backend="dask"`` without the ``distributed`` extra, or the scheduler cannot be reached.
+    SolveError
+        With a Model: the nominal position does not assemble (:func:`mechtol.solve`).
+
+    Notes
+    -----
+    Monte Carlo through the nonlinear solution, the check of the DLM in Wittwer 2001,
+    Section 4.4.2. Block statistics are merged in a fixed order (Chan et al. for the mean and
+    co-moments, Pebay 2008 for the third and fourth central sums). A run in which more than
+    :data:`FAILURE_WARNING` of the samples fail logs a warning naming the kinds.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> sol = mechtol.solve(m)
+    >>> mc = mechtol.monte_carlo(sol, samples=20000, seed=1)
+    >>> mc.solved, mc.failed
+    (20000, {'not_converged': 0, 'branch_jump': 0, 'no_assembly': 0})
+
+    The RSS of two parameters of sigma 0.1 is sqrt(2) * 0.1; one output's 3-sigma contour
+    holds 99.73 %:
+
+    >>> bool(abs(mc.std[0] - 2 ** 0.5 * 0.1) < 0.003), round(mc.expected[3.0], 4)
+    (True, 0.9973)
+    >>> fraction, low, high = mc.inside[3.0]
+    >>> bool(low <= mc.expected[3.0] <= high)
+    True
+    >>> bool((mechtol.monte_carlo(sol, samples=20000, seed=1).mean == mc.mean).all())   # reproducible
+    True
     """
     _check_samples(samples)
     check_design(sampling)

@@ -66,26 +66,64 @@ DIRECTIONS = 8
 class Vertices:
     """Outputs at every vertex of the tolerance box, as deviations from nominal (declared units).
 
-    A joint clearance or a position zone (a block) has no vertices: it is put on a grid of
-    directions at its worst-case radius, every combination with every vertex of the box.
+    The record :func:`vertices` returns: for each combination of extreme tolerances, the
+    deviation of every output from its nominal value, solved through the full nonlinear
+    equations. A joint clearance or a position zone (a block) has no vertices: it is put on
+    a grid of directions at its worst-case radius, every combination with every vertex of
+    the box.
+
+    Parameters
+    ----------
+    parameter_names : tuple of str
+        The toleranced parameters the equations and outputs depend on (the columns of
+        ``signs``).
+    signs : ndarray, shape (N, n)
+        -1 / +1: which end of each tolerance, nominal -+ tol, at each of the N vertices.
+    output_names : tuple of str
+        The outputs (the columns of ``deviations``).
+    deviations : ndarray, shape (N, n_outputs)
+        y - y_nominal at each vertex, in each output's declared unit; NaN where the vertex
+        failed to assemble (see ``failed``).
+    failed : dict of str to int
+        How many vertices failed, by kind ("not_converged", "branch_jump",
+        "no_assembly"; zeros included).
+    block_names : tuple of str, default ()
+        The blocks (joints, zones), each at its worst-case radius.
+    angles : ndarray, shape (N, n_blocks), optional
+        The direction of each block's vector at each vertex, in degrees from +x, on a grid
+        of ``directions``.
+    directions : int, default 0
+        How many directions each block takes (0 without blocks).
 
     Attributes
     ----------
-    parameter_names : tuple of str
-        The toleranced parameters the equations and outputs depend on.
-    signs : ndarray, shape (N, n)
-        -1 / +1: which end of each tolerance.
-    output_names : tuple of str
-    deviations : ndarray, shape (N, n_outputs)
-        NaN where the vertex failed to assemble (see ``failed``).
-    failed : dict
-        Vertices that failed, by kind.
-    block_names : tuple of str
-        The blocks (joints, zones), each at its worst-case radius.
-    angles : ndarray, shape (N, n_blocks)
-        The direction of each block's vector (degrees, from +x), on a grid of ``directions``.
-    directions : int
-        How many directions each block takes (0 without blocks).
+    low : ndarray, shape (n_outputs,)
+        Smallest deviation of each output over the assembled vertices (declared units).
+    high : ndarray, shape (n_outputs,)
+        Largest deviation of each output over the assembled vertices (declared units).
+
+    Notes
+    -----
+    The vertex analysis of Wittwer 2001, Section 4.3.3: the nonlinear equations solved at
+    all combinations of the extreme values of the tolerances, to check the DLM worst case
+    (eq. (4.17)). :meth:`magnitude` and :meth:`best` give the vertex that moves a point
+    furthest.
+
+    Examples
+    --------
+    gap = a - b with tolerances 0.3 and 0.1: the four vertices give -0.2, -0.4, 0.4, 0.2.
+
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.1)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> v = mechtol.vertices(mechtol.solve(m))
+    >>> v.parameter_names, v.signs.tolist()
+    (('a', 'b'), [[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]])
+    >>> v.deviations.round(12).tolist(), v.low.round(12).tolist(), v.high.round(12).tolist()
+    ([[-0.2], [-0.4], [0.4], [0.2]], [-0.4], [0.4])
+    >>> v.failed
+    {'not_converged': 0, 'branch_jump': 0, 'no_assembly': 0}
     """
 
     parameter_names: tuple
@@ -107,7 +145,7 @@ class Vertices:
         return np.nanmax(self.deviations, axis=0)
 
     def magnitude(self, outputs: Sequence[str]) -> np.ndarray:
-        """|deviation| of the chosen outputs at each vertex."""
+        """The norm ``|deviation|`` of the chosen outputs at each vertex."""
         idx = [self.output_names.index(o) for o in outputs]
         return np.linalg.norm(self.deviations[:, idx], axis=1)
 
@@ -121,19 +159,63 @@ def vertices(solution: Solution | Model, at: Mapping[str, float] | None = None, 
              reference: Solution | None = None) -> Vertices:
     """Solve the nonlinear equations at every vertex of the tolerance box about ``solution``.
 
-    Toleranced parameters that neither the equations nor the outputs depend on (a pin's
-    diameter, which acts through its joint's clearance) have no vertices. Each joint clearance
-    and position zone is put at ``directions`` evenly spaced directions (0, 360/directions, ...
-    degrees) at its worst-case radius: 2^n directions^k combinations for n parameters and k
-    blocks. (``vertices(model, at)`` and ``reference=`` are the first API's way of saying where;
-    see :func:`mechtol.solver.assembly.solution_of`.)
+    Every combination of extreme tolerances (nominal -+ tol of each toleranced parameter,
+    2^n vertices for n of them) is assembled in one batched solve
+    (:func:`mechtol.solver.batch.solve_many`), solved as precisely as a single solve, and
+    each output's deviation from nominal is recorded. Toleranced parameters that neither
+    the equations nor the outputs depend on (a pin's diameter, which acts through its
+    joint's clearance) have no vertices. Each joint clearance and position zone is put at
+    ``directions`` evenly spaced directions (0, 360/directions, ... degrees) at its
+    worst-case radius: 2^n directions^k combinations for n parameters and k blocks.
+
+    Parameters
+    ----------
+    solution : Solution or Model
+        The nominal position (from :func:`mechtol.solve`): the vertices are solved at its
+        inputs, about the parameters' means. (``vertices(model, at)`` and ``reference=`` are
+        the first API's way of saying where; see :func:`mechtol.solver.assembly.solution_of`.)
+    at : mapping of str to float, optional
+        With a Model only: the input values, in each input's declared unit.
+    max_vertices : int, default MAX_VERTICES (2^16 = 65536)
+        The most combinations enumerated; more are refused.
+    directions : int, default DIRECTIONS (8, every 45 deg)
+        How many directions each joint clearance or position zone takes (at least 2).
+    reference : Solution, optional
+        With a Model only: a solution already solved, whose position is used.
+
+    Returns
+    -------
+    vertices : Vertices
+        The signs of every vertex and every output's deviation from nominal there (declared
+        units; NaN where a vertex failed to assemble, counted in ``failed``).
 
     Raises
     ------
     MechtolError
         More than ``max_vertices`` combinations, or nothing toleranced.
     ArgumentError
-        ``directions`` is not an integer of at least 2.
+        ``directions`` is not an integer of at least 2, or ``at``/``reference`` come with a
+        Solution.
+    SingularError
+        The nominal position is a toggle (dh/dU singular): no batch can be predicted from it.
+
+    Notes
+    -----
+    Wittwer 2001, Section 4.3.3 (vertex analysis, one of the two deterministic checks of the
+    DLM worst case, eq. (4.17)); see also :func:`optimize`.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.1)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> sol = mechtol.solve(m)
+    >>> v = mechtol.vertices(sol)
+    >>> len(v.signs), v.high.round(12).tolist()               # the DLM worst case 0.3 + 0.1
+    (4, [0.4])
+    >>> v.high.round(12).tolist() == mechtol.sensitivity(sol).worst_case.round(12).tolist()
+    True
     """
     if isinstance(directions, bool) or not isinstance(directions, (int, np.integer)) or directions < 2:
         raise ArgumentError(f"directions must be an integer >= 2, got {directions!r}")
@@ -168,28 +250,51 @@ def vertices(solution: Solution | Model, at: Mapping[str, float] | None = None, 
 class Optimum:
     """The optimisation worst case.
 
-    Attributes
+    The record :func:`optimize` returns: the largest deviation of the chosen outputs over
+    the tolerance box, subject to the full nonlinear equations, found by IPOPT, and where
+    in the box it is reached.
+
+    Parameters
     ----------
     objective : str
-        "direction", "normal" or "magnitude".
+        "direction", "normal" or "magnitude": what was maximised.
     output_names : tuple of str
         The outputs whose deviation is maximised.
-    deviation : ndarray
-        Their deviation from nominal at the optimum (declared units).
+    deviation : ndarray, shape (n_outputs,)
+        Their deviation from nominal at the optimum, in each output's declared unit.
     magnitude : float
-        |deviation|.
+        ``|deviation|``, the Euclidean norm of ``deviation`` (declared units).
     direction : ndarray or None
-        The unit direction maximised along ("direction", "normal").
-    parameters : dict
-        The toleranced parameters at the optimum (declared units): those the equations depend
-        on, each block's components ``NAME.x``, ``NAME.y``, and its diameters (at c_max).
+        The unit direction maximised along ("direction", "normal"); None for "magnitude".
+    parameters : dict of str to float
+        The toleranced parameters at the optimum, in each parameter's declared unit: those
+        the equations depend on, each block's components ``NAME.x``, ``NAME.y``, and its
+        diameters (at c_max).
     at_vertex : bool
-        Every toleranced parameter the equations depend on at an end of its tolerance (to 1e-6
-        of it).
+        Every toleranced parameter the equations depend on at an end of its tolerance (to
+        1e-6 of it).
     status : str
         IPOPT's return status of the best start.
-    starts : list of (status, value)
-        Every start: IPOPT's status and, if it converged, the objective reached.
+    starts : list of (str, float or None)
+        Every start: IPOPT's status and, if it converged, the objective reached (the squared
+        magnitude for "magnitude", d . dy otherwise; internal units); None if it did not.
+
+    Notes
+    -----
+    The optimisation of Wittwer 2001, Section 4.3.3: the worst magnitude of error with the
+    tolerances as constraints (in the thesis's example it lay at one of the vertices).
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.1)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> o = mechtol.optimize(mechtol.solve(m), objective="direction", direction=[1.0])
+    >>> o.output_names, o.deviation.round(9).tolist(), round(o.magnitude, 9), o.at_vertex
+    (('gap',), [0.4], 0.4, True)
+    >>> {k: round(v, 9) for k, v in o.parameters.items()}, o.status
+    ({'a': 10.3, 'b': 3.9}, 'Solve_Succeeded')
     """
 
     objective: str
@@ -295,26 +400,92 @@ def optimize(solution: Solution | Model, at: Mapping[str, float] | None = None, 
              reference: Solution | None = None) -> Optimum:
     """The optimisation worst case with IPOPT, about ``solution``.
 
+    IPOPT (``casadi.nlpsol``) maximises the deviation of ``outputs`` from nominal subject to
+    h(X, U) = 0 and the tolerance box nominal -+ tol (each joint clearance and position zone
+    held in its worst-case disc). Maximising the magnitude is non-convex and the nominal
+    design is a stationary point of it, so it is started off-centre at the vertices along
+    the leading DLM directions, both signs; a direction or a normal is started at the
+    vertex the DLM points to, and at nominal. Each optimum is reassembled exactly by
+    Newton; the best converged one is kept. The NLP is built once per model and set of
+    outputs and reused.
+
     Parameters
     ----------
+    solution : Solution or Model
+        The nominal position (from :func:`mechtol.solve`). (``optimize(model, at)`` and
+        ``reference=`` are the first API's way of saying where; see
+        :func:`mechtol.solver.assembly.solution_of`.)
+    at : mapping of str to float, optional
+        With a Model only: the input values, in each input's declared unit.
     outputs : sequence of str, optional
         The outputs whose deviation is maximised; default: the first vector
         output (a point), else all outputs.
-    objective : {"magnitude", "direction", "normal"}
-        Maximise |dy|, d . dy for a given ``direction``, or the deviation along
+    objective : {"magnitude", "direction", "normal"}, default "magnitude"
+        Maximise ``|dy|``, d . dy for a given ``direction``, or the deviation along
         the normal of the path the outputs trace as ``input`` moves (two outputs; a spatial
         point, three: along the direction of the normal plane with the largest spread).
-    direction : sequence of float
-        For "direction": the direction in the outputs' space (normalised here).
+    direction : sequence of float, optional
+        For "direction": the direction in the outputs' space, one component per output
+        (normalised here).
     input : str, optional
         For "normal": the driving input (default: :meth:`mechtol.Model.driving_input`).
+    reference : Solution, optional
+        With a Model only: a solution already solved, whose position is used.
+
+    Returns
+    -------
+    optimum : Optimum
+        The deviation of the outputs at the optimum and its magnitude (declared units), the
+        direction, the parameters there (declared units), whether it is a vertex, and
+        IPOPT's status of every start.
 
     Raises
     ------
     ArgumentError
-        An unknown objective, or a direction that does not fit it.
+        An unknown objective, or a direction that does not fit it (missing, of the wrong
+        length, zero; "normal" without two or three outputs).
+    MechtolError
+        Nothing toleranced; for "normal", a model without inputs or a path that does not
+        move with the input at this position.
+    ProblemError
+        An output or input name that the model does not have.
     SolveError
         IPOPT converged from no start.
+    SingularError
+        dh/dU is singular at the position (a toggle): there are no DLM directions to start
+        from.
+
+    Notes
+    -----
+    Wittwer 2001, Section 4.3.3: optimisation with the tolerances as constraints, to find
+    whether any combination other than the extremes (the vertices, :func:`vertices`) moves
+    the point further. The "normal" objective is the error normal to the path of
+    Section 4.4.1 (eqs. (4.26)-(4.27) in the linear model).
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.1)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> sol = mechtol.solve(m)
+    >>> round(mechtol.optimize(sol).magnitude, 9)                      # |dgap| <= 0.3 + 0.1
+    0.4
+    >>> o = mechtol.optimize(sol, objective="direction", direction=[-1.0])
+    >>> o.deviation.round(9).tolist(), {k: round(v, 9) for k, v in o.parameters.items()}
+    ([-0.4], {'a': 9.7, 'b': 4.1})
+
+    A slider-crank's crank pin P = r2 @ theta2 at theta2 = 90 deg moves along -x, so its
+    path normal is -y and the deviation along it is the tolerance of r2:
+
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 1.0, tol=0.03); _ = m.parameter("r3", 3.0, tol=0.03)
+    >>> _ = m.input("theta2", 90, unit="deg")
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("P", vector=["r2 @ theta2"])
+    >>> o = mechtol.optimize(mechtol.solve(m), objective="normal")
+    >>> o.output_names, round(float(o.direction[1]), 9), round(float(o.direction @ o.deviation), 9)
+    (('P.x', 'P.y'), -1.0, 0.03)
     """
     if objective not in ("magnitude", "direction", "normal"):
         raise ArgumentError(f"objective must be 'magnitude', 'direction' or 'normal', got {objective!r}")

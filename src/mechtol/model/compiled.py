@@ -63,14 +63,14 @@ class CompiledModel:
 
     Functions (named inputs X, U, q):
 
-    ``residual``       h
-    ``output``         y
-    ``linearization``  h, y, A = dh/dX, B = dh/dU, C = dg/dX, D = dg/dU,
-                       Hq = dh/dq, Gq = dg/dq, size (the terms' size of each equation)
-    ``rootfinder``     CasADi Newton rootfinder, U = rootfinder(U0, [X; q])
-                       (None when there are no unknowns)
-    ``corrector``      the same with fewer iterations, for continuation steps
-    ``residual_u``     h as a function of U alone, p = (X, q): what the rootfinders solve
+    - ``residual``: h
+    - ``output``: y
+    - ``linearization``: h, y, A = dh/dX, B = dh/dU, C = dg/dX, D = dg/dU, Hq = dh/dq, Gq = dg/dq,
+      size (the terms' size of each equation)
+    - ``rootfinder``: CasADi Newton rootfinder, U = rootfinder(U0, [X; q]) (None when there are no
+      unknowns)
+    - ``corrector``: the same with fewer iterations, for continuation steps
+    - ``residual_u``: h as a function of U alone, p = (X, q): what the rootfinders solve
     """
 
     def __init__(self, model):

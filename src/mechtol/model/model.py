@@ -64,14 +64,75 @@ logger = logging.getLogger(__name__)
 class Model:
     """A mechanism (or an explicit formula) described once.
 
+    The implicit system h(X, U; q) = 0 with outputs y = g(X, U; q), declared with the builder
+    methods: the parameters X (:meth:`parameter`, with their tolerances and distributions), the
+    driven inputs q (:meth:`input`), the unknowns U with the guesses the nominal solve starts
+    from (:meth:`unknown`), the equations h as closed vector loops (:meth:`loop`) or scalar
+    equations (:meth:`equation`), and the outputs y (:meth:`output`); or loaded from a problem
+    file by :func:`mechtol.load`. Each declaration is checked as it is made; the model compiles
+    once, on first use (:attr:`compiled`, or :meth:`check` to compile now), and declaring
+    anything more discards the compiled form. Every value is given and reported in its declared
+    unit: ``unit="deg"`` is the one unit that converts (inside, every angle is in radians).
+
     Parameters
     ----------
-    name : str
-        Shown in reports.
+    name : str, optional
+        Shown in reports (default ``"unnamed"``).
     length_unit : str, optional
-        Informational: the unit of lengths, printed in reports.
+        Informational: the unit of lengths, printed in reports; a rate in another length unit
+        (``speed_unit="m/s"``, say) is converted to it. Default None: not stated.
     source : str, optional
-        Where the description came from (a file path); prefixes error messages.
+        Where the description came from (a file path); prefixes error messages. Default None.
+    description : str, optional
+        A description of the problem, printed in reports. Default None.
+    condition_limit : float, optional
+        The condition number of dh/dU (made dimensionless) above which a position counts as
+        singular (a :class:`~mechtol.SingularError`); default None:
+        :data:`mechtol.solver.newton.COND_LIMIT` (1e6). A beam FE model, which couples very
+        stiff and very soft members, may need a larger one.
+
+    Raises
+    ------
+    ProblemError
+        From the builder methods, for a declaration that is wrong (a name declared twice, a
+        value that is not a finite number, ...), and on compiling (an undeclared name in an
+        expression, more or fewer equations than unknowns, ...), with the table and key.
+
+    Notes
+    -----
+    The formulation of thesis Sections 4.2 and 4.3.1 (Wittwer 2001): each closed vector loop
+    (eqs. (4.1)-(4.2)) gives its x and y components as equations h_i (eqs. (4.3)-(4.6)), an
+    open loop gives an output (eqs. (4.7)-(4.8)), and the parameters X and unknowns U are the
+    independent and dependent variables of the linearization A dX + B dU = 0 (eq. (4.9)).
+    Chapter 5 adds static equilibrium and pseudo-rigid-body-model equations to the same system.
+
+    Examples
+    --------
+    A stack-up, gap = a - b, with two tolerances of 0.3 (3 sigma, so sigma = 0.1):
+
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> m
+    Model('stack': 2 parameters, 0 inputs, 1 unknowns, 1 outputs)
+    >>> sol = mechtol.solve(m)
+    >>> sol.outputs
+    {'gap': 6.0}
+    >>> round(float(mechtol.sensitivity(sol).rss[0]), 12) == round(2 ** 0.5 * 0.1, 12)
+    True
+
+    A slider-crank as one vector loop, crank r2 at the input angle theta2:
+
+    >>> m = mechtol.Model("slider-crank", length_unit="cm")
+    >>> _ = m.parameter("r2", 1.0, tol=0.01, unit="cm"); _ = m.parameter("r3", 3.0, tol=0.01, unit="cm")
+    >>> _ = m.input("theta2", 90, unit="deg")
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3, unit="cm")
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x", unit="cm")
+    >>> m.check().compiled.names.equations
+    ('loop1.x', 'loop1.y')
+    >>> round(mechtol.solve(m).outputs["x"] ** 2, 9)          # x^2 = r3^2 - r2^2 at 90 deg
+    8.0
     """
 
     def __init__(self, name: str = "unnamed", *, length_unit: str | None = None,
@@ -140,7 +201,7 @@ class Model:
         ``shift`` moves the mean; ``tol_minus``/``tol_plus`` (instead of ``tol``) state an
         asymmetric tolerance, read as a mean shifted by (plus - minus)/2 with a symmetric
         tolerance (plus + minus)/2. ``cp`` gives sigma = tol/(3 Cp); ``cpk`` gives
-        sigma = (tol - |shift|)/(3 Cpk), or with ``cp`` the shift tol (1 - Cpk/Cp) (towards
+        sigma = ``(tol - |shift|)/(3 Cpk)``, or with ``cp`` the shift tol (1 - Cpk/Cp) (towards
         the upper limit; give ``shift`` for the other direction).
 
         ``fit``, a :class:`~mechtol.model.fits.Fit` of measurements, gives the distribution instead:

@@ -80,10 +80,43 @@ _ENTRY_KEYS = {
 
 
 def load(path: str | os.PathLike) -> Model:
-    """Load a problem file into a checked :class:`Model`.
+    r"""Load a problem file into a checked :class:`Model`.
+
+    Reads the file as UTF-8 TOML (format v1, ``docs/problem-format.md``) and builds the model
+    with :func:`loads`: the file's path is its ``source`` (named in every error message), the
+    file's name without its suffix the model's name unless ``[problem]`` gives one, and the
+    measurement files it names are found relative to its folder. The model is compiled before
+    it is returned, so that every error in the description surfaces here.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The problem file (``.toml``).
+
+    Returns
+    -------
+    model : Model
+        The checked, compiled model; values in the units the file declares.
+
+    Raises
+    ------
+    ProblemError
+        The file cannot be read or is not UTF-8, or anything :func:`loads` refuses; the message
+        names the file, the table and the key, with a hint where one is obvious.
 
     Examples
     --------
+    >>> import pathlib, tempfile, mechtol
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pathlib.Path(folder) / "stack.toml"
+    ...     _ = path.write_text('[parameters]\na = { nominal = 10.0, tol = 0.3 }\nb = { nominal = 4.0, tol = 0.3 }\n'
+    ...                         '[unknowns]\ngap = 6.0\n[equations]\nclosure = "gap = a - b"\n[outputs]\ngap = "gap"')
+    ...     model = mechtol.load(path)
+    >>> model.name, model.source == str(path), mechtol.solve(model).outputs
+    ('stack', True, {'gap': 6.0})
+
+    From the repository's root, the mechanism of the thesis' Figure 4.1:
+
     >>> from mechtol import load
     >>> model = load("problems/fourbar_fig41.toml")          # doctest: +SKIP
     """
@@ -99,8 +132,67 @@ def load(path: str | os.PathLike) -> Model:
 
 def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
           base: str | os.PathLike | None = None) -> Model:
-    """Load a problem from TOML text; see :func:`load`. ``base``: the folder the files a problem
-    names (its measurements) are relative to (default: the current one)."""
+    r"""Load a problem from TOML text; see :func:`load`.
+
+    Parses the text (TOML, format v1, ``docs/problem-format.md``), checks every table and key,
+    declares everything on a new :class:`Model` and compiles it. A ``[joints]`` table (a
+    mechanism described by its joints) is first turned into the vector-loop tables. The first
+    fault found is raised, naming the source, the table and the key.
+
+    Parameters
+    ----------
+    text : str
+        The problem, TOML.
+    source : str, optional
+        Where the text came from, named in error messages and kept as the model's ``source``
+        (default ``"<string>"``).
+    default_name : str, optional
+        The model's name if ``[problem]`` gives none (default ``"unnamed"``).
+    base : str or os.PathLike, optional
+        The folder the files a problem names (its measurements) are relative to
+        (default: the current one).
+
+    Returns
+    -------
+    model : Model
+        The checked, compiled model; values in the units the text declares.
+
+    Raises
+    ------
+    ProblemError
+        The text is not valid TOML, or names an unknown table or key, misses a required value,
+        gives a value out of its range, uses an undeclared name in an expression, or describes
+        a system that is not square.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.loads('''
+    ... [problem]
+    ... name = "stack"
+    ... [parameters]
+    ... a = { nominal = 10.0, tol = 0.3 }
+    ... b = { nominal = 4.0, tol = 0.3 }
+    ... [unknowns]
+    ... gap = 6.0
+    ... [equations]
+    ... closure = "gap = a - b"
+    ... [outputs]
+    ... gap = "gap"
+    ... ''')
+    >>> m
+    Model('stack': 2 parameters, 0 inputs, 1 unknowns, 1 outputs)
+    >>> round(float(mechtol.sensitivity(mechtol.solve(m)).rss[0]), 12) == round(2 ** 0.5 * 0.1, 12)
+    True
+
+    A fault is a :class:`~mechtol.ProblemError` that names where it is:
+
+    >>> try:
+    ...     mechtol.loads("[parameters]\na = { nominal = 10.0, tl = 0.3 }", source="stack.toml")
+    ... except mechtol.ProblemError as err:
+    ...     print(err)
+    stack.toml: [parameters] a.tl: unknown key 'tl' (allowed: ...) (did you mean 'tol'?)
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

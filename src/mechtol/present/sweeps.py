@@ -77,8 +77,8 @@ def _ppm(p):
 
 def cycle_text(model, record) -> str:
     """The share of mechanisms leaving the band somewhere along the sweep, by each method, with what
-    each is and the notes (``mechtol sweep --limit``): ``record["cycle"]`` of :func:`~mechtol.present.records.
-    cycle_record` per name."""
+    each is and the notes (``mechtol sweep --limit``): ``record["cycle"]`` of
+    :func:`~mechtol.present.records.cycle_record` per name."""
     lines = []
     for name, r in record["cycle"].items():
         band = (f"|deviation| <= {fmt(r['limit'])}" if r["limit"] is not None else

@@ -227,7 +227,7 @@ def _readme_5_2(r, pngs):
     blocks = []
     for key, label in (("F_x", "F_x"), ("P_y", "P_y"), ("theta3", "θ3 (deg/µm)")):
         t = r["thesis"][key]
-        lines = [f"### {label}", "", "| | DLM θ2 held | thesis DLM | FE exact | FE central (0.1 µm, 2000 MPa) | "
+        lines = [f"## {label}", "", "| | DLM θ2 held | thesis DLM | FE exact | FE central (0.1 µm, 2000 MPa) | "
                  "FE central (0.001 µm, 1 MPa) | thesis FEA | DLM x prescribed |", "|---|---|---|---|---|---|---|---|"]
         for k, n in enumerate(rows):
             d = r[key]

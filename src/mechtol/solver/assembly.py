@@ -53,16 +53,55 @@ logger = logging.getLogger(__name__)
 class Solution:
     """An assembled position. Vectors are in internal units (radians).
 
-    Attributes
+    The mechanism solved at one set of input values: what :func:`solve` returns and what every
+    analysis at one position takes. A Solution exists only where the scaled residual of every
+    equation is below :data:`mechtol.solver.newton.RTOL`. The fields are vectors in internal
+    units (an angle declared in deg is in radians, every other unit as declared); the properties
+    give them by name, in declared units.
+
+    Parameters
     ----------
     model : Model
-    X, U, q, y : ndarray
-        Parameters, unknowns, inputs and outputs.
+        The mechanism solved.
+    X : ndarray, shape (n_X,)
+        Parameters, internal units, in the order of ``model.compiled.names.parameters``: each at
+        its mean (nominal plus any shift) unless ``solve(parameters=...)`` replaced it.
+    U : ndarray, shape (n_U,)
+        Unknowns, internal units, in the order of ``model.compiled.unknown_names`` (with their
+        time derivatives where outputs take rates); angles wrapped to (-pi, pi] where the
+        equations allow it.
+    q : ndarray, shape (n_inputs,)
+        Inputs, internal units.
+    y : ndarray, shape (n_outputs,)
+        Outputs, internal units, in the order of ``model.compiled.output_names``.
     residual : float
-        The largest scaled residual |h_i| / (size of the terms of h_i).
-    q_declared : ndarray
+        The largest scaled residual ``|h_i| / (size of the terms of h_i)``, dimensionless.
+    q_declared : ndarray, shape (n_inputs,)
         The inputs as asked for, declared units (kept so that 120 deg is reported
         as 120, not as the round trip through radians).
+
+    Attributes
+    ----------
+    at : dict of str to float
+        Input values, declared units.
+    unknowns : dict of str to float
+        Unknowns, declared units (angles in degrees wrapped to (-180, 180]).
+    outputs : dict of str to float
+        Outputs, declared units (a vector output P gives P.x and P.y).
+    compiled : CompiledModel
+        ``model.compiled``.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> m = mechtol.Model("stack")
+    >>> _ = m.parameter("a", 10.0, tol=0.3); _ = m.parameter("b", 4.0, tol=0.3)
+    >>> _ = m.unknown("gap", 6.0); _ = m.equation("gap = a - b"); _ = m.output("gap", "gap")
+    >>> sol = mechtol.solve(m, parameters={"a": 10.5})
+    >>> sol.outputs, sol.unknowns, sol.at, sol.X.tolist()
+    ({'gap': 6.5}, {'gap': 6.5}, {}, [10.5, 4.0])
+    >>> bool(sol.residual <= mechtol.solver.newton.RTOL)
+    True
     """
 
     model: Model
@@ -105,6 +144,10 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
           guess: Mapping[str, float] | Sequence[float] | None = None) -> Solution:
     """Solve the position at the given inputs.
 
+    Solves h(X, U; q) = 0 for the unknowns U at the parameters X and inputs q, and evaluates
+    the outputs y = g(X, U; q). A solve succeeds only when every scaled residual is below
+    :data:`mechtol.solver.newton.RTOL`, whatever Newton reports.
+
     The guesses of the problem belong to its declared input values: Newton starts
     there, and an input asked for at another value is reached by continuation
     from the declared one, so that the answer is on the declared assembly branch
@@ -113,13 +156,25 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
     Parameters
     ----------
     model : Model
+        The mechanism (compiled on first use).
     at : mapping, optional
-        Input values (declared units) replacing the declared ones, e.g. ``{"theta6": 120}``.
+        Input values (declared units) replacing the declared ones, e.g. ``{"theta6": 120}``;
+        default: the declared values.
     parameters : mapping, optional
-        Parameter values (declared units) replacing the nominal ones.
+        Parameter values (declared units) replacing the nominal ones; the others stay at their
+        mean (nominal plus any shift). Default: none replaced.
     guess : mapping or sequence, optional
         Starting values of the unknowns (declared units) at the requested inputs;
-        Newton then starts there directly, without continuation.
+        Newton then starts there directly, without continuation. A mapping replaces the
+        declared guesses of the unknowns it names; a sequence gives one value per entry of
+        ``model.compiled.unknown_names``. Default: the declared guesses, at the declared inputs.
+
+    Returns
+    -------
+    solution : Solution
+        The assembled position: ``solution.unknowns`` and ``solution.outputs`` by name in
+        declared units, ``solution.at`` the inputs as asked for, ``solution.residual`` the
+        largest scaled residual.
 
     Raises
     ------
@@ -128,6 +183,39 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
         with the largest residuals and the unknowns most involved in them.
     AssemblyError
         The requested input value cannot be reached from the declared one.
+    ProblemError
+        ``at``, ``parameters`` or ``guess`` names what is not declared, gives a value that is
+        not a finite number, or (a sequence) has the wrong length.
+    NonFiniteError
+        An output is not finite at the solution (:class:`mechtol.errors.NonFiniteError`).
+
+    Notes
+    -----
+    The nominal position needs the nonlinear solution of the implicit equations (thesis
+    Section 4.2, eqs. (4.3)-(4.6) for the mechanism of Figure 4.1; Wittwer 2001, Section 4.5
+    names it the main difficulty of the method). Continuation predicts each step with the exact
+    tangent dU/dq = -B^-1 dh/dq, B = dh/dU: the linearization of thesis eq. (4.12) with the
+    input in place of the parameters.
+
+    Examples
+    --------
+    A slider-crank, crank r2 = 1, coupler r3 = 3, declared at theta2 = 90 deg and solved at 120
+    deg by continuation; the slider is at x = r2 cos(theta2) + sqrt(r3^2 - r2^2 sin(theta2)^2):
+
+    >>> import math, mechtol
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 1.0, tol=0.01); _ = m.parameter("r3", 3.0, tol=0.01)
+    >>> _ = m.input("theta2", 90, unit="deg")
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x")
+    >>> sol = mechtol.solve(m, at={"theta2": 120})
+    >>> sol.at
+    {'theta2': 120.0}
+    >>> t = math.radians(120)
+    >>> round(sol.outputs["x"], 9) == round(math.cos(t) + math.sqrt(9 - math.sin(t) ** 2), 9)
+    True
+    >>> round(sol.unknowns["theta3"], 6) == round(-math.degrees(math.asin(math.sin(t) / 3)), 6)
+    True
     """
     c = model.compiled
     X = c.parameter_vector(parameters)
@@ -198,20 +286,48 @@ def _guess_vector(c: CompiledModel, guess) -> np.ndarray:
 class Sweep:
     """Positions along a swept input. Arrays are in internal units, one row per position.
 
-    Attributes
+    What :func:`sweep` returns, and what the analyses over a motion cycle take
+    (:func:`mechtol.error_band`, :func:`mechtol.cycle_reliability`, ...). ``len(sweep)`` is
+    the number of positions; :meth:`output` and :meth:`unknown` give one quantity along the
+    sweep in declared units, :meth:`solution` one position as a :class:`Solution`.
+
+    Parameters
     ----------
+    model : Model
+        The mechanism swept.
     input : str
         The swept input.
-    values : ndarray
+    values : ndarray, shape (n,)
         The swept values, declared units.
-    X : ndarray
-        Parameters (the same at every position).
-    q, U, y : ndarray, shape (n, ...)
-        Inputs, unknowns, outputs at each position.
-    condition : ndarray
-        Condition number of the equilibrated dh/dU at each position.
-    residual : ndarray
-        The largest scaled residual at each position.
+    X : ndarray, shape (n_X,)
+        Parameters, internal units (the same at every position).
+    q : ndarray, shape (n, n_inputs)
+        Inputs at each position, internal units.
+    U : ndarray, shape (n, n_U)
+        Unknowns at each position, internal units.
+    y : ndarray, shape (n, n_outputs)
+        Outputs at each position, internal units.
+    condition : ndarray, shape (n,)
+        Condition number of the equilibrated dh/dU at each position (dimensionless; large
+        near a toggle).
+    residual : ndarray, shape (n,)
+        The largest scaled residual at each position (dimensionless).
+
+    Examples
+    --------
+    >>> import numpy as np, mechtol
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 1.0, tol=0.01); _ = m.parameter("r3", 3.0, tol=0.01)
+    >>> _ = m.input("theta2", 90, unit="deg", sweep=(0, 180, 7))
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x")
+    >>> sw = mechtol.sweep(m)
+    >>> len(sw), sw.input, sw.values.tolist()
+    (7, 'theta2', [0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0])
+    >>> sw.output("x")[[0, -1]].round(6).tolist()          # x = r2 + r3, then r3 - r2
+    [4.0, 2.0]
+    >>> sw.solution(3).at, round(sw.solution(3).outputs["x"] ** 2, 9)   # x^2 = r3^2 - r2^2
+    ({'theta2': 90.0}, 8.0)
     """
 
     model: Model
@@ -252,15 +368,31 @@ def sweep(model: Model, input: str | None = None, values: Sequence[float] | None
           parameters: Mapping[str, float] | None = None) -> Sweep:
     """Solve every position of a sweep by continuation.
 
+    The sweep starts from :func:`solve` at ``at`` (the declared input values by default),
+    then walks from the grid point nearest that value outwards, both ways, each position
+    reached from its neighbour by continuation (the step halved when Newton fails or lands
+    on another branch). It never jumps silently to another assembly branch: where the
+    mechanism cannot go on it stops with an error naming the input value.
+
     Parameters
     ----------
     model : Model
+        The mechanism (compiled on first use).
     input : str, optional
         The input to sweep; default: the one input that declares a sweep.
-    values : sequence, optional
-        Values to visit (declared units); default: the input's declared sweep.
+    values : sequence of float, optional
+        Values to visit (declared units), strictly increasing or strictly decreasing;
+        default: the input's declared sweep (start, stop, count; ends included).
     at, parameters : mapping, optional
-        Other input values and parameter values (declared units).
+        Other input values and parameter values (declared units), as in :func:`solve`;
+        default: the declared inputs and the parameters' means.
+
+    Returns
+    -------
+    positions : Sweep
+        One position per value: ``positions.output(name)`` and ``positions.unknown(name)``
+        along the sweep in declared units, ``positions.condition`` the condition number of
+        dh/dU at each position.
 
     Raises
     ------
@@ -268,12 +400,47 @@ def sweep(model: Model, input: str | None = None, values: Sequence[float] | None
         The mechanism cannot reach a swept value: it toggles or stops assembling
         there (the message names the last value reached and the unknowns involved).
     SingularError
-        A position is singular (dh/dU rank deficient).
+        A position is singular (dh/dU rank deficient): its condition number is above the
+        model's ``condition_limit`` (default :data:`mechtol.solver.newton.COND_LIMIT`).
+    ConvergenceError
+        The starting solve does not converge (see :func:`solve`).
+    ProblemError
+        No input named and not exactly one declares a sweep, an undeclared name, or
+        ``values`` that are not a non-empty, strictly monotonic list of finite numbers.
+    ResourceError
+        The positions would not fit in half the machine's memory
+        (:class:`mechtol.errors.ResourceError`).
+    NonFiniteError
+        An output is not finite at a position (:class:`mechtol.errors.NonFiniteError`).
+
+    Notes
+    -----
+    A sweep gives the nominal positions over the full motion of a linkage, where the error
+    bands are found (thesis Sections 4.1 and 4.5).
+
+    Examples
+    --------
+    The slider-crank of :func:`solve` over half a turn of the crank, against the closed form:
+
+    >>> import numpy as np, mechtol
+    >>> m = mechtol.Model("slider-crank")
+    >>> _ = m.parameter("r2", 1.0, tol=0.01); _ = m.parameter("r3", 3.0, tol=0.01)
+    >>> _ = m.input("theta2", 90, unit="deg")
+    >>> _ = m.unknown("theta3", -15, unit="deg"); _ = m.unknown("x", 3)
+    >>> _ = m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"]); _ = m.output("x", "x")
+    >>> sw = mechtol.sweep(m, "theta2", np.linspace(0, 180, 7))
+    >>> t = np.radians(sw.values)
+    >>> bool(np.allclose(sw.output("x"), np.cos(t) + np.sqrt(9 - np.sin(t) ** 2), rtol=0, atol=1e-9))
+    True
+    >>> bool(np.all(sw.condition < 10))                   # far from a toggle
+    True
     """
     c = model.compiled
     input = model.driving_input(input, swept=True)
     k_in = c.input_names.index(input)
     declared = model.inputs[input].sweep
+    if values is not None and np.ndim(values) != 1:       # a number, or a table: refused before its size is read
+        raise ProblemError(f"sweep values must be a non-empty list of finite numbers, got {values!r}")
     _fits(c, len(values) if values is not None else declared[2] if declared is not None else 0)
     try:
         grid = np.asarray(model.inputs[input].sweep_values() if values is None else values, dtype=float)

@@ -10,7 +10,7 @@ and the same seeds, so the merged numbers are those of a local run.
 Dask itself is imported only when a cluster is asked for: it is an optional
 dependency.
 
-Dask sets MALLOC_TRIM_THRESHOLD_ in the workers it starts; measured here it made
+Dask sets ``MALLOC_TRIM_THRESHOLD_`` in the workers it starts; measured here it made
 no difference to these chunks of work, so mechtol leaves it as Dask sets it.
 """
 

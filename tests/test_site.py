@@ -1,0 +1,75 @@
+"""The documentation site builds offline with no warning, and covers what it must (issue 32).
+
+A broken link, a docstring that is not valid reStructuredText or an exported name without its page
+fails here: Sphinx runs with ``-W`` (warnings are errors), as the README tells a user to run it.
+"""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import mechtol
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    pytest.importorskip("sphinx", reason="the docs extra (sphinx, myst-parser) is not installed")
+    pytest.importorskip("myst_parser", reason="the docs extra (sphinx, myst-parser) is not installed")
+    out = tmp_path_factory.mktemp("site")
+    run = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", "-q",
+                          "-d", str(out / "doctrees"), str(DOCS), str(out / "html")],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, f"the site does not build without warnings:\n{run.stderr[-6000:]}"
+    return out / "html"
+
+
+def test_site_builds_without_warnings(site):
+    assert (site / "index.html").is_file()
+
+
+def test_every_export_has_its_reference_page(site):
+    # every name mechtol exports, with its parameters rendered (napoleon's field list)
+    for name in mechtol.__all__:
+        if name == "__version__":
+            continue
+        page = site / "api" / "generated" / f"mechtol.{name}.html"
+        assert page.is_file(), f"no reference page for mechtol.{name}"
+        assert "Parameters" in page.read_text(), f"mechtol.{name}'s page shows no parameters"
+
+
+def test_every_module_has_its_page(site):
+    import pkgutil
+    for m in pkgutil.walk_packages(mechtol.__path__, "mechtol."):
+        if not m.name.endswith("__main__"):
+            assert (site / "api" / "generated" / f"{m.name}.html").is_file(), f"no page for {m.name}"
+
+
+def test_every_reproduction_is_in_the_gallery(site):
+    # each results/ folder has its page, with its figures copied beside it
+    for folder in sorted(p for p in (ROOT / "results").iterdir() if p.is_dir()):
+        page = site / "gallery" / f"{folder.name}.html"
+        assert page.is_file(), f"results/{folder.name} is not in the gallery"
+        html = page.read_text()
+        for png in folder.glob("*.png"):
+            assert png.name in html, f"the gallery's {folder.name} page lacks {png.name}"
+
+
+def test_every_command_is_on_the_cli_page(site):
+    from mechtol.cli import _parser
+    sub = next(a for a in _parser()._actions if a.dest == "command")
+    text = (DOCS / "cli.md").read_text()
+    for name in sub.choices:
+        assert f"{{mechtol-help}} {name}\n" in text, f"docs/cli.md lacks mechtol {name}"
+
+
+def test_every_problem_is_in_the_problems_guide():
+    text = (DOCS / "guides" / "problems.md").read_text()
+    listed = set(re.findall(r"`problems/([\w.]+\.toml)`", text))
+    shipped = {p.name for p in (ROOT / "problems").glob("*.toml")}
+    assert shipped <= listed, f"docs/guides/problems.md does not list {sorted(shipped - listed)}"
