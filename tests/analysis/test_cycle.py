@@ -90,6 +90,26 @@ def test_a_scalar_output_against_its_deviation_and_its_limits():
     assert abs(r.normal - exact) < 4 * r.normal_standard_error + 1e-12
 
 
+@pytest.mark.parametrize("start", [0.0, 7.5])
+def test_a_peak_between_grid_positions_is_found(start):
+    # an in-line slider-crank against x <= 4.03: x peaks at its dead centre, theta2 = 0, where
+    # max over the turn of x = r2 + r3 exactly, so P = Phi(-0.03 / (sqrt(2) 0.01)) (closed form).
+    # With the grid shifted by 7.5 deg the dead centre lies halfway between two of its midpoints:
+    # refining only at the midpoints found 0.0024 (the grid's view); the bracket-halving finds it.
+    m = mechtol.Model("slider-crank")
+    m.parameter("r2", 1.0, tol=0.03); m.parameter("r3", 3.0, tol=0.03)
+    m.input("theta2", 90, unit="deg", sweep=(start, start + 360, 13))
+    m.unknown("theta3", -15, unit="deg"); m.unknown("x", 3)
+    m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"])
+    m.output("x", "x", usl=4.03)
+    N = 20_000
+    r = cycle_reliability(mechtol.sweep(m), "x", samples=N, directions=2000, seed=1)
+    exact = float(special.ndtr(-0.03 / (2 ** 0.5 * 0.01)))
+    se = math.sqrt(exact * (1 - exact) / N)
+    assert abs(r.monte_carlo - exact) < 4 * se, (r.monte_carlo, exact, r.refinement)
+    assert r.refinement["added"] > 0 if start else True
+
+
 def test_failing_to_assemble_somewhere_in_the_cycle_is_a_reject():
     # an offset slider-crank whose coupler barely reaches at theta = 270 deg: r2 + e > r3 cannot assemble
     # there. With a limit it never meets, every reject is an assembly failure: P(r2 + e - r3 > 0)
@@ -263,3 +283,23 @@ def test_the_report_shows_the_cycle_over_the_band(problems, tmp_path):
     assert main(["report", str(problems / "fourbar_fig41_cycle.toml"), "--out", str(csv), "--samples", "2000",
                  "--format", "csv", "--quiet"]) == 0
     assert "first-order upper bound" in (csv / "cycle.csv").read_text()
+
+
+def test_a_crossing_rate_the_grid_misses_is_said_so():
+    # the same slider-crank on 13 positions with its dead centre on one: the error's rate is zero
+    # there and the rate's peak lies between positions, so the Rice integral (9e-7) and its "upper
+    # bound" fall far below the worst single position (0.017), which no cycle probability can be
+    # under; the record says the grid does not resolve it, not that the tails are heavy (361 positions do)
+    from mechtol.analysis.cycle import rice_converged
+    m = mechtol.Model("slider-crank")
+    m.parameter("r2", 1.0, tol=0.03); m.parameter("r3", 3.0, tol=0.03)
+    m.input("theta2", 90, unit="deg", sweep=(0, 360, 13))
+    m.unknown("theta3", -15, unit="deg"); m.unknown("x", 3)
+    m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0"])
+    m.output("x", "x", usl=4.03)
+    r = cycle_reliability(mechtol.sweep(m), "x", samples=4000, directions=2000, seed=1)
+    assert r.upcrossing_bound < r.pointwise_max and not rice_converged(r)
+    assert any("not resolved by the grid" in n for n in r.notes)
+    assert not any("tails are heavier" in n for n in r.notes)
+    fine = mechtol.sweep(m, "theta2", np.linspace(0, 360, 361))
+    assert rice_converged(cycle_reliability(fine, "x", directions=2000, seed=1))

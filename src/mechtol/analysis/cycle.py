@@ -10,8 +10,9 @@ different samples. :func:`cycle_reliability` gives it side by side by:
     common samples through the nonlinear equations: each sample's parameters held fixed and
     solved at every position of the sweep (all positions stacked in the same batched calls), its
     largest error compared with the limit. Exact on the grid; between grid positions, a sample
-    whose local curvature says its peak may pass the limit there is solved at the midpoints on
-    either side (``refinement``). A sample that fails to assemble anywhere in the cycle is a reject,
+    whose local curvature says its peak may pass the limit there is solved halfway to each
+    neighbour, and again about the best of the three, halving the bracket up to ten times
+    (``refinement``). A sample that fails to assemble anywhere in the cycle is a reject,
     counted by kind. The Wilson interval is its statistical error.
 ``normal``
     first order: the error at every position is linear in the same k varying parameters,
@@ -82,6 +83,8 @@ DIRECTIONS = 100_000
 #: a sample is solved between grid positions where its grid margin is within this multiple of the
 #: excursion its local curvature allows between them, h^2 |e''| / 8 (a factor 2 over the estimate)
 REFINE_SAFETY = 2.0
+#: at most this many halvings of a sample's bracket between grid positions (a 30 degree step: to 0.03 deg)
+REFINE_LEVELS = 10
 #: two methods disagree beyond their statistical error at this many combined standard errors
 DISAGREE = 3.0
 #: a variance below this is zero (the floor keeps the crossing rates finite where nothing varies)
@@ -199,7 +202,8 @@ class CycleReliability:
         failed solve met along the cycle (``not_converged``, ``branch_jump``, ``no_assembly``).
     refinement : dict of str to int, optional
         ``candidates``: samples solved between grid positions (where their local curvature says
-        the peak may pass the limit there); ``added``: how many of them that made rejects.
+        the peak may pass the limit there, at any level of the bracket halving); ``added``: how many
+        of them that made rejects.
     monte_carlo_pointwise : ndarray, shape (N,), optional
         At each sweep position, the Monte Carlo share outside there (a failed solve counts).
     monte_carlo_first_passage : ndarray, shape (N,), optional
@@ -635,9 +639,31 @@ def _entropy(seed) -> tuple:
     return tuple(seed) if isinstance(seed, (tuple, list)) else (int(seed),)
 
 
+#: the Rice integral counts as converged on the grid where taking every other fine-grid position
+#: changes it by at most this share (of itself, or of the worst position's probability if larger)
+RICE_GRID = 0.1
+
+
+def rice_converged(r: CycleReliability) -> bool:
+    """Whether the integral of the crossing rate is resolved by the grid: the fine grid's trapezoid
+    against that of every other position (the sweep's own). A rate peaked between positions (a dead
+    centre, where the error's rate vanishes at the position itself) is not, and then the
+    upcrossing approximation and its bound say nothing."""
+    fine = _integral(r.crossing_rate, r.values)
+    coarse = _integral(r.crossing_rate[0::2], r.values[0::2])
+    return (abs(fine - coarse) <= RICE_GRID * max(fine, r.pointwise_max)
+            and r.upcrossing_bound >= (1 - RICE_GRID) * r.pointwise_max)
+
+
 def _notes(r: CycleReliability) -> tuple:
     """Where two methods disagree beyond their stated approximations."""
     notes = []
+    rice = rice_converged(r)
+    if not rice:
+        notes.append(f"the crossing rate is not resolved by the grid of {len(r.positions)} positions (the integral "
+                     "changes with every other position left out, or the bound falls below the worst position's "
+                     "probability): "
+                     "the upcrossing approximation and its bound are not to be trusted here; sweep more positions")
     if r.monte_carlo is not None:
         se_mc = math.sqrt(max(r.monte_carlo * (1 - r.monte_carlo), 1.0 / r.samples) / r.samples)
         se = math.hypot(se_mc, r.normal_standard_error)
@@ -646,7 +672,7 @@ def _notes(r: CycleReliability) -> tuple:
             notes.append(f"Monte Carlo through the nonlinear equations ({r.monte_carlo:.4g}) and the first-order "
                          f"answer ({r.normal:.4g}) differ by {z:.1f} standard errors: at this limit the error is "
                          "not linear in the tolerances")
-        if (r.monte_carlo - r.upcrossing_bound) / se_mc > DISAGREE:
+        if rice and (r.monte_carlo - r.upcrossing_bound) / se_mc > DISAGREE:
             notes.append(f"Monte Carlo ({r.monte_carlo:.4g}) lies {(r.monte_carlo - r.upcrossing_bound) / se_mc:.1f} "
                          f"standard errors above the first-order upper bound {r.upcrossing_bound:.4g}: the nonlinear "
                          "tails are heavier than the linear model's")
@@ -655,12 +681,12 @@ def _notes(r: CycleReliability) -> tuple:
             notes.append(f"{failed} of {r.samples} samples did not assemble somewhere in the cycle "
                          f"({', '.join(f'{k} {v}' for k, v in r.rejects.items() if k != 'limit' and v)}): "
                          "counted as rejects")
-    if r.upcrossing < r.pointwise_max:
+    if rice and r.upcrossing < r.pointwise_max:
         notes.append(f"the upcrossing approximation ({r.upcrossing:.4g}) is below the worst single position's "
                      f"probability ({r.pointwise_max:.4g}), which the cycle probability can never be: the failing "
                      "samples stay outside over long stretches and cross seldom"
                      + (" (a closed cycle has no initial term)" if r.closed else ""))
-    elif r.normal > 0 and abs(r.upcrossing / r.normal - 1) > 0.2:
+    elif rice and r.normal > 0 and abs(r.upcrossing / r.normal - 1) > 0.2:
         notes.append(f"the upcrossing approximation is {r.upcrossing / r.normal:.2f} times the first-order answer"
                      + (": the crossings of the two limits come in pairs (a sample that crosses one crosses the "
                         "other)" if r.upcrossing > r.normal else ""))
@@ -704,59 +730,121 @@ def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress) -> dict
     lowest = grid[:, :distinct].min(axis=1)
     lowest = np.minimum(lowest, grid.min(axis=1))
     out = (lowest < 0) | (kind != 0)
-    # between grid positions: where a sample's curvature allows its margin to fall below 0
-    k = np.argmin(grid[:, :distinct], axis=1)
-    left, right = _neighbours(k, distinct, proc.closed)
-    rows = np.arange(samples)
-    with np.errstate(invalid="ignore"):                    # a failed neighbour (-inf): such a sample is out
-        curvature = np.abs(grid[rows, left] - 2 * grid[rows, k] + grid[rows, right])
-    candidates = np.flatnonzero(~out & (lowest <= REFINE_SAFETY * curvature / 8))
-    added = 0
-    if candidates.size:
-        held, params = _held(sw)
-        mids = sweep(model, sw.input, proc.values[1::2], at=held, parameters=params)
-        mid_nominal = mids.y[:, comps] / c.y_scale[comps]
-        kc = k[candidates]
-        need = {}
-        for i, kk in zip(candidates, kc):
-            for j in _midpoints(int(kk), distinct, proc.closed, n):
-                need.setdefault(j, []).append(i)
-        js = sorted(need)
-        fails = np.zeros(samples, dtype=bool)
-        for g in range(0, len(js), STACK):
-            checkpoint()
-            part = js[g:g + STACK]
-            results = solve_stacked(c, [(Reference.of(mids.solution(j)), X[:, need[j]]) for j in part])
-            for j, res in zip(part, results):
-                y = res.y[comps] / c.y_scale[comps][:, None]
-                m = np.where(res.status == OK, margin(y, 2 * j + 1, mid_nominal[j]), -np.inf)
-                idx = np.array(need[j])
-                fails[idx] |= m < 0
-                newly = (kind[idx] == 0) & (res.status != OK)
-                kind[idx] = np.where(newly, res.status, kind[idx])
-        added = int(np.count_nonzero(fails & ~out))
-        out |= fails
+    # between grid positions: where a sample's local parabola lets its margin fall below 0
+    candidates, added = _refine(sw, proc, X, grid, out, kind, distinct)
     rejects = {"limit": int(np.count_nonzero(out & (kind == 0)))}
     rejects.update({STATUS[s]: int(np.count_nonzero(kind == s)) for s in range(1, len(STATUS))})
     p, lo, hi = wilson(int(np.count_nonzero(out)), samples)
     below = np.minimum.accumulate(grid, axis=1) < 0
     return {"monte_carlo": p, "monte_carlo_ci": (lo, hi), "rejects": rejects,
-            "refinement": {"candidates": int(candidates.size), "added": added},
+            "refinement": {"candidates": candidates, "added": added},
             "monte_carlo_pointwise": np.mean(grid < 0, axis=0),
             "monte_carlo_first_passage": np.mean(below, axis=0)}
 
 
-def _neighbours(k, distinct, closed):
-    """The grid neighbours of positions k (cyclic on a closed cycle; at an open end, the next two)."""
-    if closed:
-        return (k - 1) % distinct, (k + 1) % distinct
-    left = np.where(k == 0, 2, k - 1)
-    right = np.where(k == distinct - 1, distinct - 3, k + 1)
-    return np.clip(left, 0, distinct - 1), np.clip(right, 0, distinct - 1)
+def _dip(h_left, m_left, m, h_right, m_right):
+    """How far below m a curve as curved as the parabola through (-h_left, m_left), (0, m),
+    (h_right, m_right) can reach between the neighbours: a h^2 / 8 with a its second derivative and
+    h the wider side (for even steps, the second difference over 8). 0 where a side is missing."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = 2 * (h_left * (m_right - m) + h_right * (m_left - m)) / (h_left * h_right * (h_left + h_right))
+        dip = np.abs(a) * np.maximum(h_left, h_right) ** 2 / 8
+    return np.where(np.isfinite(dip), dip, 0.0)
 
 
-def _midpoints(k: int, distinct: int, closed: bool, n: int) -> list[int]:
-    """The midpoints (indices into the sweep's n - 1 intervals) on either side of position k."""
-    if closed:
-        return [(k - 1) % distinct, k % distinct]
-    return [j for j in (k - 1, k) if 0 <= j < n - 1]
+def _refine(sw, proc, X, grid, out, kind, distinct) -> tuple[int, int]:
+    """Solve the samples still inside between grid positions, where their margin may dip below 0.
+
+    Each sample's smallest margin on the grid and its two neighbours define a parabola; where
+    :data:`REFINE_SAFETY` times the depth it reaches below the smallest margin is more than that
+    margin, the sample is solved halfway to each neighbour (the sweep's midpoints first), the best of
+    the three points taken with its new neighbours, and so on, halving the bracket up to
+    :data:`REFINE_LEVELS` times: a peak between positions is found wherever a sample's error is
+    smooth, even exactly between two midpoints. ``out`` and ``kind`` are updated in place; returns
+    (samples refined, samples found outside by the refinement).
+    """
+    model, c = sw.model, sw.model.compiled
+    values = np.asarray(sw.values, dtype=float)
+    comps = [c.index("outputs", o) for o in proc.components]
+    k_in = c.input_names.index(sw.input)
+    period = values[-1] - values[0]
+    n = len(values)
+    samples = grid.shape[0]
+    k = np.argmin(grid[:, :distinct], axis=1)
+    rows = np.arange(samples)
+    if proc.closed:
+        left, right = (k - 1) % distinct, (k + 1) % distinct
+        h_left = np.where(k == 0, values[-1] - values[distinct - 1], values[k] - values[left])
+        h_right = np.where(k == distinct - 1, values[-1] - values[k], values[right] - values[k])
+    else:
+        left, right = np.maximum(k - 1, 0), np.minimum(k + 1, n - 1)
+        h_left, h_right = values[k] - values[left], values[right] - values[k]
+    with np.errstate(invalid="ignore"):
+        m_left = np.where(h_left > 0, grid[rows, left], np.inf)
+        m_right = np.where(h_right > 0, grid[rows, right], np.inf)
+    m = grid[rows, k]
+    where = values[k].astype(float)
+    dip = _dip(h_left, m_left, m, h_right, m_right)
+    if not proc.closed and n >= 3:
+        # an open end has one neighbour: the second difference of the first (last) three positions
+        first, last = grid[:, 0] - 2 * grid[:, 1] + grid[:, 2], grid[:, -1] - 2 * grid[:, -2] + grid[:, -3]
+        with np.errstate(invalid="ignore"):
+            dip = np.where(k == 0, np.abs(first) / 8, np.where(k == n - 1, np.abs(last) / 8, dip))
+        dip = np.where(np.isfinite(dip), dip, 0.0)
+    active = np.flatnonzero(~out & (m <= REFINE_SAFETY * dip))
+    refined, found = set(active.tolist()), 0
+    held, params = _held(sw)
+    for _ in range(REFINE_LEVELS):
+        if not active.size:
+            break
+        checkpoint()
+        targets = np.concatenate([where[active] - h_left[active] / 2, where[active] + h_right[active] / 2])
+        owner = np.concatenate([active, active])
+        side = np.repeat([0, 1], active.size)
+        keep = np.concatenate([h_left[active] > 0, h_right[active] > 0])
+        targets, owner, side = targets[keep], owner[keep], side[keep]
+        if proc.closed:                                   # a full turn: the positions wrap around
+            targets = values[0] + np.mod(targets - values[0], period)
+        targets = np.clip(targets, min(values[0], values[-1]), max(values[0], values[-1]))
+        points, slot = np.unique(targets, return_inverse=True)
+        at = sweep(model, sw.input, points, at=held, parameters=params)
+        nominal = at.y[:, comps] / c.y_scale[comps]
+        normal = None
+        if proc.normal is not None:      # the path's unit normal there, from its exact tangent dP/dq
+            normal = path_normal(np.array([s.dy_dq[comps, k_in] for s in sensitivity_along(at)]))
+        new = np.full(targets.size, -np.inf)
+        for g in range(0, len(points), STACK):
+            part = range(g, min(g + STACK, len(points)))
+            need = [np.flatnonzero(slot == j) for j in part]
+            results = solve_stacked(c, [(Reference.of(at.solution(j)), X[:, owner[idx]]) for j, idx in zip(part, need)])
+            for j, idx, res in zip(part, need, results):
+                y = res.y[comps] / c.y_scale[comps][:, None]
+                x = y - nominal[j][:, None] if proc.deviation else y
+                x = normal[j] @ x if normal is not None else x[0]
+                new[idx] = np.where(res.status == OK, np.minimum(proc.upper - x, x - proc.lower), -np.inf)
+                first = (kind[owner[idx]] == 0) & (res.status != OK)
+                kind[owner[idx][first]] = res.status[first]
+        m_new_left = np.full(samples, np.inf)
+        m_new_right = np.full(samples, np.inf)
+        m_new_left[owner[side == 0]] = new[side == 0]
+        m_new_right[owner[side == 1]] = new[side == 1]
+        a = active
+        lo, hi, mid = m_new_left[a], m_new_right[a], m[a]
+        gone = (np.minimum(lo, hi) < 0) | (kind[a] != 0)
+        found += int(np.count_nonzero(gone & ~out[a]))
+        out[a[gone]] = True
+        # the best of the three with its neighbours at half the distance
+        go_left, go_right = (lo < mid) & (lo <= hi), (hi < mid) & (hi < lo)
+        hl, hr = h_left[a] / 2, h_right[a] / 2
+        new_m = np.where(go_left, lo, np.where(go_right, hi, mid))
+        new_ml = np.where(go_left, m_left[a], np.where(go_right, mid, lo))
+        new_mr = np.where(go_left, mid, np.where(go_right, m_right[a], hi))
+        new_hl = np.where(go_left, hl, np.where(go_right, hr, hl))
+        new_hr = np.where(go_left, hl, np.where(go_right, hr, hr))
+        where[a] = np.where(go_left, where[a] - hl, np.where(go_right, where[a] + hr, where[a]))
+        m[a], m_left[a], m_right[a], h_left[a], h_right[a] = new_m, new_ml, new_mr, new_hl, new_hr
+        dip_a = _dip(h_left[a], m_left[a], m[a], h_right[a], m_right[a])
+        active = a[~out[a] & (m[a] <= REFINE_SAFETY * dip_a)]
+        refined.update(active.tolist())
+    return len(refined), found
+
