@@ -178,3 +178,39 @@ def test_reallocation_that_runs_out_says_so(problems):
     r = allocate(model, iterations=1, samples=20_000, seed=6)
     assert r.verified is None and "after 1 re-allocation the nonlinear check still fails for path" in r.unverified
     assert not r.checks["path"].passed
+
+
+WORST_CASE_STACK = """
+[parameters]
+a = { nominal = 10.0, tol = 0.1 }
+b = { nominal = 4.0, tol = 0.1 }
+[unknowns]
+gap = 6.0
+[equations]
+closure = "gap = a - b"
+[outputs]
+gap = "gap"
+[allocation]
+a = { cost = "reciprocal", b = 1.0, t_min = 0.001, t_max = 1.0 }
+b = { cost = "reciprocal", b = 4.0, t_min = 0.001, t_max = 1.0 }
+[specs]
+fit = { type = "worst_case", output = "gap", limit = 0.3 }
+"""
+
+
+def test_an_exactly_linear_worst_case_allocation_passes_its_check():
+    # the allocation meets the limit to its 1e-9 slack and the vertices, solved to round-off, landed
+    # 7e-16 beyond it: the check failed what the closed form (Lagrange: t ~ sqrt(b), 0.1 + 0.2)
+    # says is exactly at the limit
+    m = mechtol.loads(WORST_CASE_STACK)
+    r = mechtol.allocate(m)
+    assert r.tolerances["a"] == pytest.approx(0.1, rel=1e-6) and r.tolerances["b"] == pytest.approx(0.2, rel=1e-6)
+    assert mechtol.verify(m, r)["fit"].passed
+
+
+def test_a_check_that_needs_samples_refuses_none():
+    from mechtol.errors import ArgumentError
+    m = mechtol.loads(WORST_CASE_STACK.replace('"worst_case"', '"statistical"'))
+    r = mechtol.allocate(m)
+    with pytest.raises(ArgumentError, match="needs samples >= 1"):
+        mechtol.verify(m, r, samples=0)

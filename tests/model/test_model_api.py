@@ -76,3 +76,10 @@ def test_sweep_values_that_are_not_numbers(problems, values):
     model = mechtol.load(problems / "fourbar_fig41.toml")
     with pytest.raises(ProblemError, match="sweep values must be a non-empty list of finite numbers"):
         mechtol.sweep(model, "theta6", values=values)
+
+
+@pytest.mark.parametrize("limit", [0, -1.0, float("nan"), float("inf"), "1e6", True])
+def test_a_condition_limit_that_is_no_condition_number_is_refused(limit):
+    # 0 silently meant the default (condition_limit(c) takes `or`); nan made every position singular
+    with pytest.raises(ProblemError, match="condition_limit must be a finite number >= 1"):
+        mechtol.Model("m", condition_limit=limit)

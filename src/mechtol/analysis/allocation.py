@@ -61,7 +61,7 @@ import numpy as np
 from scipy import special
 
 from .. import solver_options
-from ..errors import AllocationError, SolveError
+from ..errors import AllocationError, ArgumentError, SolveError
 from ..model.distributions import process_ratio, wilson
 from ..model.model import Model
 from ..solver.assembly import solve, sweep
@@ -739,10 +739,20 @@ def verify(model: Model, allocation: Allocation, *, samples: int = 100_000, seed
     return _check(m, allocation.rows, samples, seed, positions, at, allocation.ratios)[0]
 
 
+#: a vertex check passes within this share of its limit: the allocation meets a limit to 1e-9 (its
+#: constraints' slack) and a nonlinear solve is exact to its residual tolerance (1e-9 scaled), so an
+#: allocation at the limit of an exactly linear stack must not fail its check by round-off
+VERIFY_RTOL = 1e-8
+
+
 def _check(m, rows, samples, seed, positions, t, ratios) -> tuple[dict, dict]:
     """The nonlinear check of every spec in model m (its tolerances t), and what it found of each:
     the vertices' largest deviation, or the largest deviation at the promised yield over the
     positions significantly below it (0 where none is)."""
+    if any(r.spec.kind != "worst_case" for r in rows) and (
+            isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1):
+        raise ArgumentError(f"checking a statistical, normal or cycle spec needs samples >= 1 (an integer), "
+                            f"got {samples!r}")
     checks, found = {}, {}
     for rows_ in rows:
         spec = rows_.spec
@@ -756,7 +766,7 @@ def _check(m, rows, samples, seed, positions, t, ratios) -> tuple[dict, dict]:
             continue
         if spec.kind == "worst_case":
             worst = _vertex_worst(m, rows_)
-            checks[spec.name] = VertexCheck(spec.limit, worst, bool(worst <= spec.limit * (1 + 1e-9)),
+            checks[spec.name] = VertexCheck(spec.limit, worst, bool(worst <= spec.limit * (1 + VERIFY_RTOL)),
                                             len(rows_.values))
             found[spec.name] = worst
             continue

@@ -96,7 +96,8 @@ class Model:
     ProblemError
         From the builder methods, for a declaration that is wrong (a name declared twice, a
         value that is not a finite number, ...), and on compiling (an undeclared name in an
-        expression, more or fewer equations than unknowns, ...), with the table and key.
+        expression, more or fewer equations than unknowns, ...), with the table and key; and
+        here, for a ``condition_limit`` that is not a finite number >= 1.
 
     Notes
     -----
@@ -145,6 +146,11 @@ class Model:
         #: condition number of dh/dU (made dimensionless) above which a position counts as
         #: singular; None: mechtol.solver.newton.COND_LIMIT. A beam FE model, which couples very
         #: stiff and very soft members, may need a larger one.
+        if condition_limit is not None and not (isinstance(condition_limit, (int, float))
+                                                and not isinstance(condition_limit, bool)
+                                                and 1.0 <= condition_limit < float("inf")):
+            raise ProblemError(f"condition_limit must be a finite number >= 1 (a condition number), got "
+                               f"{condition_limit!r}")
         self.condition_limit = condition_limit
         self.extensions: list = []
         #: tolerance allocation: parameter -> Cost, and the specifications to meet
