@@ -214,3 +214,34 @@ def test_a_check_that_needs_samples_refuses_none():
     r = mechtol.allocate(m)
     with pytest.raises(ArgumentError, match="needs samples >= 1"):
         mechtol.verify(m, r, samples=0)
+
+
+CYCLE_SLIDER_CRANK = """
+[parameters]
+r2 = { nominal = 1.0, tol = 0.03 }
+r3 = { nominal = 3.0, tol = 0.03 }
+[inputs]
+theta2 = { value = 90, unit = "deg", sweep = [0, 360, POSITIONS] }
+[unknowns]
+theta3 = { guess = -15, unit = "deg" }
+x = 3
+[[loop]]
+vectors = ["r2 @ theta2", "r3 @ theta3", "-x @ 0"]
+[outputs]
+x = "x"
+[allocation]
+r2 = { cost = "reciprocal", b = 1.0, t_min = 0.001, t_max = 0.1 }
+r3 = { cost = "reciprocal", b = 1.0, t_min = 0.001, t_max = 0.1 }
+[specs]
+stroke = { type = "cycle", output = "x", limit = 0.03, probability = 0.001, over = "theta2" }
+"""
+
+
+def test_a_cycle_spec_on_a_sweep_too_coarse_for_its_bound_is_refused():
+    # the cycle constraint is the first-order bound, a trapezoid of the crossing rate over the
+    # sweep: on 7 positions it changes by more than 10 % with every other one left out, and an
+    # allocation against it would meet a number that is not the bound; 13 positions resolve it
+    with pytest.raises(AllocationError, match="does not resolve the crossing rate"):
+        mechtol.allocate(mechtol.loads(CYCLE_SLIDER_CRANK.replace("POSITIONS", "7")))
+    r = mechtol.allocate(mechtol.loads(CYCLE_SLIDER_CRANK.replace("POSITIONS", "13")))
+    assert set(r.tolerances) == {"r2", "r3"}

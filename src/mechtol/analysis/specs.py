@@ -20,7 +20,7 @@ from scipy import special
 
 from ..errors import AllocationError
 from ..solver.assembly import solve, sweep
-from .cycle import crossing_rate, levels_of, outside, process
+from .cycle import crossing_rate, cycle_reliability, levels_of, outside, process, rice_converged
 from .dlm import sensitivity, sensitivity_along
 from .ellipse import path_normal
 from .ellipsoid import normal_plane, normal_spread
@@ -149,7 +149,14 @@ def linearise_cycle(model, spec, names) -> _Linearised:
         if any(c.parameter_names[j] in names for j in b.size[1:] if b.size[0] != "constant"):
             raise AllocationError(f"spec '{spec.name}': a cycle spec does not allocate the sizes of a joint "
                                   f"clearance or zone ({b.name})")
-    proc = process(sweep(model, spec.over), spec.point or spec.output, limit=spec.limit)
+    sw = sweep(model, spec.over)
+    proc = process(sw, spec.point or spec.output, limit=spec.limit)
+    if not rice_converged(cycle_reliability(sw, spec.point or spec.output, limit=spec.limit, directions=1)):
+        # the constraint is the first-order bound: on a grid that misses the crossing rate's peak it
+        # bounds nothing, and the allocation would meet a number the mechanism does not
+        raise AllocationError(f"spec '{spec.name}': the sweep of {spec.over} ({len(sw)} positions) does not "
+                              "resolve the crossing rate of the first-order bound the allocation meets (it "
+                              "changes with every other position left out): declare a finer sweep")
     idx = [proc.parameter_names.index(n) for n in names]
     C = proc.covariance
     rest = [k for k in range(len(proc.parameter_names)) if k not in idx]
