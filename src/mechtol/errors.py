@@ -386,7 +386,7 @@ class AssemblyError(SolveError):
     """
 
     def __init__(self, message, value=None):
-        self.value = value
+        self.value = None if value is None else float(value)      # a plain number, as JSON and users take it
         super().__init__(message)
 
 

@@ -88,3 +88,22 @@ def test_mahalanobis_of_a_point():
     e = Ellipse(np.zeros(2), np.diag([4.0, 1.0]))
     assert e.sigma_level([6.0, 0.0]) == pytest.approx(3.0)
     assert e.sigma_level([0.0, 3.0]) == pytest.approx(3.0)
+
+
+def test_an_ellipse_refuses_what_has_no_ellipse():
+    # a list covariance failed later in Vxy (TypeError), a singular one with numpy's LinAlgError
+    # in sigma_level and inside, and a zero tangent gave NaN quietly
+    import mechtol
+    from mechtol.errors import ArgumentError
+    e = mechtol.Ellipse([2.0, 1.0], [[0.01, 0.0], [0.0, 0.04]])        # lists are taken as arrays
+    assert e.Vxy == 0.0 and e.sigma_level([2.3, 1.0]) == pytest.approx(3.0, rel=1e-12)
+    for centre, cov in (([1.0], [[1.0, 0.0], [0.0, 1.0]]), ([0.0, 0.0], [[1.0, 2.0], [2.0, 1.0]]),
+                        ([0.0, float("nan")], [[1.0, 0.0], [0.0, 1.0]]), ([0.0, 0.0], [[1.0, 0.5], [0.0, 1.0]])):
+        with pytest.raises(ArgumentError):
+            mechtol.Ellipse(centre, cov)
+    line = mechtol.Ellipse([0.0, 0.0], [[1.0, 1.0], [1.0, 1.0]])
+    for call in (lambda: line.sigma_level([1.0, 0.0]), lambda: line.inside([[1.0, 0.0]], 3.0)):
+        with pytest.raises(ArgumentError, match="singular"):
+            call()
+    with pytest.raises(ArgumentError, match="nonzero"):
+        e.max_normal_error([0.0, 0.0])

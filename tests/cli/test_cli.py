@@ -279,3 +279,16 @@ def test_an_output_that_cannot_be_written_is_a_clear_error(capsys, tmp_path):
     code, _, err = run(capsys, "reproduce", "appendix-a", "--out", str(blocker / "results"))
     assert code == 2 and err.startswith("mechtol: error: cannot write ") and "internal error" not in err
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_allocate_takes_tol_as_the_other_commands(capsys, problems):
+    # issue 30 named allocate among the commands with --tol; its parser never added it. The declared
+    # tolerances are what the "scaled" baseline scales: r2 at 0.02 moves it, as the library says
+    problem = problems / "slider_crank.toml"
+    code, out, err = run(capsys, "allocate", str(problem), "--tol", "r2=0.02", "--json")
+    assert code == 0, err
+    model = mechtol.load(problem).with_tolerances({"r2": 0.02}, keep_ratio=True)
+    expected = mechtol.allocate(model).baselines["scaled"]
+    got = json.loads(out)["baselines"]["scaled"]
+    assert got["factor"] == pytest.approx(expected.factor, rel=1e-12)
+    assert got["tolerances"]["r2"] == pytest.approx(0.02 * got["factor"], rel=1e-12)

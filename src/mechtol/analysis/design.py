@@ -32,9 +32,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import casadi

@@ -125,6 +125,13 @@ class Ellipse:
     axes : tuple of ndarray
         Unit vectors of the (major, minor) axes in the x-y frame.
 
+    Raises
+    ------
+    ArgumentError
+        A centre or covariance of the wrong shape or not finite, a covariance that is not
+        symmetric positive semi-definite; :meth:`sigma_level`, :meth:`inside` and
+        :meth:`contour` of a singular one; :meth:`max_normal_error` for a zero tangent.
+
     Notes
     -----
     Wittwer 2001, Section 4.4.1: eqs. (4.19)-(4.23) for the covariance, principal variances
@@ -163,6 +170,24 @@ class Ellipse:
     center: np.ndarray
     covariance: np.ndarray
     names: tuple[str, str] = ("x", "y")
+
+    def __post_init__(self):
+        # a list is taken as the array it means; anything else is refused here, not deep in a property
+        center = np.asarray(self.center, dtype=float)
+        covariance = np.asarray(self.covariance, dtype=float)
+        if center.shape != (2,) or covariance.shape != (2, 2) or not (np.all(np.isfinite(center))
+                                                                    and np.all(np.isfinite(covariance))):
+            raise ArgumentError(f"an Ellipse needs a finite centre of 2 and a finite 2 x 2 covariance, got shapes "
+                                f"{center.shape} and {covariance.shape}")
+        if not np.allclose(covariance, covariance.T, rtol=1e-12, atol=0.0) or np.linalg.eigvalsh(covariance)[0] < \
+                -1e-12 * max(abs(covariance).max(), 1e-300):
+            raise ArgumentError("an Ellipse's covariance must be symmetric and positive semi-definite")
+        object.__setattr__(self, "center", center)
+        object.__setattr__(self, "covariance", covariance)
+
+    def _regular(self, what: str) -> None:
+        if self.V2 <= 0:
+            raise ArgumentError(f"the covariance is singular: {what} (the contour is a line, not an ellipse)")
 
     @property
     def Vx(self) -> float:
@@ -227,6 +252,7 @@ class Ellipse:
 
     def sigma_level(self, point) -> float:
         """The sigma level of a point: its Mahalanobis distance from the centre."""
+        self._regular("no point has a sigma level")
         d = np.asarray(point, dtype=float) - self.center
         return float(math.sqrt(d @ np.linalg.solve(self.covariance, d)))
 
@@ -241,6 +267,9 @@ class Ellipse:
         the tests). Returns (distance, point relative to the centre).
         """
         t = np.asarray(tangent, dtype=float)
+        if t.shape != (2,) or not np.all(np.isfinite(t)) or not np.any(t):
+            raise ArgumentError(f"the path's tangent must be a finite, nonzero 2-vector, got {tangent!r}: a point "
+                                "that does not move has no path normal")
         t = t / np.linalg.norm(t)
         major, minor = self.axes
         tx, ty = t @ minor, t @ major          # path direction in the principal frame
@@ -258,6 +287,7 @@ class Ellipse:
 
     def inside(self, points, n: float) -> np.ndarray:
         """Mask of the points (k x 2, absolute) inside the n-sigma contour."""
+        self._regular("inside a contour is undefined")
         d = np.asarray(points, dtype=float) - self.center
         m2 = np.einsum("ki,ij,kj->k", d, np.linalg.inv(self.covariance), d)
         return m2 <= n * n

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import casadi
 import numpy as np
 
-from ..errors import MechtolError
+from ..errors import MechtolError, non_finite
 from ..model import clearances
 from ..model.distributions import central_moments
 from ..model.model import Model
@@ -167,6 +167,9 @@ def second_order(solution: Solution | Model, at: Mapping[str, float] | None = No
         a Solution.
     SolveError
         A Model that does not assemble at ``at``.
+    NonFiniteError
+        A mean shift or a sigma is not finite (a Hessian that overflows in the model's
+        expressions there).
 
     Notes
     -----
@@ -215,4 +218,10 @@ def second_order(solution: Solution | Model, at: Mapping[str, float] | None = No
         var.append(first + 0.25 * quad)
     ys = c.y_scale
     shift = np.array(shift) / ys
-    return SecondOrder(c.output_names, y / ys, y / ys + shift, shift, np.sqrt(var) / ys, np.sqrt(var1) / ys)
+    # as the DLM's stack-ups: a Hessian that overflows (or a negative variance of round-off's making
+    # gone below zero) is an error naming the output, not a NaN in the table
+    where = c.format_at(ref.q)
+    non_finite(c.output_names, shift, "the second-order mean shift of output", where)
+    non_finite(c.output_names, np.sqrt(np.maximum(var, 0.0)), "the second-order sigma of output", where)
+    return SecondOrder(c.output_names, y / ys, y / ys + shift, shift, np.sqrt(np.maximum(var, 0.0)) / ys,
+                       np.sqrt(var1) / ys)

@@ -43,7 +43,6 @@ import numpy as np
 
 from .. import solver_options
 from ..errors import ArgumentError, ConvergenceError, MechtolError, SolveError
-from ..model import clearances
 from ..model.model import Model
 from ..solver.assembly import Solution, solution_of
 from ..solver.batch import solve_many

@@ -28,6 +28,7 @@ def add_parser(sub):
                    help="Monte Carlo samples per checked position (default 20000)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout and nothing else")
+    add_tolerance_argument(p)      # the declared tolerances the baselines scale, and those not allocated
     p.set_defaults(run=run, at=[])
 
 

@@ -501,7 +501,7 @@ def pareto_figure(result: Comparison, outputs=None, top: int = 12):
 def histogram_figure(result: Comparison, output: str, bins: int = 80):
     """A limited output's Monte Carlo histogram (its kept samples) with the spec limits, the
     first-order normal model, the second-order one and the four-moment fitted curve."""
-    mc, sens = result.mc, result.sensitivity
+    mc = result.mc
     k = mc.output_names.index(output)
     v = mc.values[:, k]
     counts, edges = np.histogram(v, bins=bins)
