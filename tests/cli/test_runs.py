@@ -130,3 +130,27 @@ def test_an_interrupt_a_weakref_callback_swallowed_is_raised_again():
     with interrupts_kept():                            # and nothing is left over for the next block
         checkpoint()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_reproduce_computes_as_the_reference_platform(tmp_path):
+    # results/ were written on x86-64-v3 (numpy's X86_V3 loops, OpenBLAS Haswell, the step at v3):
+    # the command pins itself to that platform where the CPU can run it, so that a newer CPU
+    # (AVX-512 here) writes the same bytes; MECHTOL_REPRODUCE_PLATFORM=native uses its own kernels
+    import os
+
+    from mechtol.reproduce.environment import PLATFORM_VARIABLE, REFERENCE, _PINS, environment, reference_platform
+
+    env = {k: v for k, v in os.environ.items() if k not in (*_PINS, PLATFORM_VARIABLE)}
+    if reference_platform(env) is None:
+        pytest.skip("not Linux on an x86-64 with AVX2 and FMA: there is nothing to pin")
+    for setting, out in ((None, tmp_path / "pinned"), ("native", tmp_path / "native")):
+        run_env = {**env, **({PLATFORM_VARIABLE: setting} if setting else {})}
+        subprocess.run([*MECHTOL, "reproduce", "appendix-a", "--out", str(out), "--quiet"], env=run_env,
+                       check=True, timeout=300)
+        recorded = json.loads((out / "environment.json").read_text())
+        if setting is None:
+            assert recorded["numpy_cpu_features"] == ["X86_V3"]
+            assert recorded["blas"]["numpy"]["kernel"] == "Haswell"
+            assert recorded["batch_step"]["isa"] in (REFERENCE, None)       # None: no C compiler
+        elif not os.environ.get("NPY_DISABLE_CPU_FEATURES"):                # this process unpinned
+            assert recorded["numpy_cpu_features"] == environment()["numpy_cpu_features"]

@@ -73,8 +73,28 @@ def _keep_freed_memory() -> bool:
     return mallopt(_M_TOP_PAD, TOP_PAD) == 1
 
 
+def _as_the_reference(argv: list[str]) -> None:
+    """``mechtol reproduce`` as a command runs itself again pinned to the reference platform
+    (:func:`mechtol.reproduce.environment.reference_platform`), so that results/ come out byte for
+    byte as committed on any x86-64 with AVX2; returns (doing nothing) where there is nothing to
+    pin. Never for ``main(argv)`` called in a process of someone else's (a test, a notebook)."""
+    command = next((a for a in argv if not a.startswith("-")), None)
+    if command != "reproduce" or any(a in ("-h", "--help") for a in argv):
+        return
+    from ..reproduce.environment import reference_platform
+
+    pins = reference_platform()
+    if pins is None:
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, "-m", "mechtol", *argv], {**os.environ, **pins})
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal error)."""
+    if argv is None:
+        _as_the_reference(sys.argv[1:])
     parser = _parser()
     _keep_freed_memory()
     args = parser.parse_args(argv)

@@ -24,10 +24,49 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["environment", "PACKAGES"]
+__all__ = ["environment", "reference_platform", "PACKAGES", "REFERENCE", "PLATFORM_VARIABLE"]
 
 #: the libraries whose arithmetic reaches the results
 PACKAGES = ("mechtol", "casadi", "numpy", "scipy", "matplotlib")
+#: the platform the committed results/ were written on: x86-64 at level v3 (AVX2, FMA), numpy's
+#: loops at X86_V3, OpenBLAS's Haswell kernels, mechtol's step built for x86-64-v3
+REFERENCE = "x86-64-v3"
+#: set to "native" to reproduce with this machine's own kernels; the command sets it to the
+#: reference when it runs itself pinned
+PLATFORM_VARIABLE = "MECHTOL_REPRODUCE_PLATFORM"
+_PINS = ("NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE", "MECHTOL_ISA")
+
+
+def reference_platform(environ=None) -> dict | None:
+    """The environment variables that make this machine compute as the :data:`REFERENCE` platform
+    (numpy's dispatch above X86_V3 disabled, OpenBLAS's Haswell kernels, the step at x86-64-v3),
+    or None where that is not to be done: not Linux on x86-64, a CPU without AVX2 and FMA (it cannot
+    run those kernels), the variables already set (by the user, or by an earlier pinning), or
+    ``MECHTOL_REPRODUCE_PLATFORM=native``. Only features the CPU has are disabled (numpy refuses
+    to disable others).
+
+    >>> reference_platform({"MECHTOL_REPRODUCE_PLATFORM": "native"}) is None
+    True
+    """
+    environ = dict(environ if environ is not None else __import__("os").environ)
+    if environ.get(PLATFORM_VARIABLE) or any(environ.get(v) for v in _PINS):
+        return None
+    if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
+        return None
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:
+        return None
+    found = getattr(umath, "__cpu_features__", {})
+    dispatch = list(getattr(umath, "__cpu_dispatch__", []))
+    if not (found.get("X86_V3") or (found.get("AVX2") and found.get("FMA3"))) or "X86_V3" not in dispatch:
+        return None
+    above = dispatch[dispatch.index("X86_V3") + 1:]
+    pins = {"OPENBLAS_CORETYPE": "Haswell", "MECHTOL_ISA": REFERENCE, PLATFORM_VARIABLE: REFERENCE}
+    disable = [f for f in above if found.get(f)]
+    if disable:
+        pins["NPY_DISABLE_CPU_FEATURES"] = " ".join(disable)
+    return pins
 
 
 def environment() -> dict:
