@@ -19,6 +19,7 @@ True
 from __future__ import annotations
 
 import ctypes
+import os
 import platform
 import sys
 from importlib import metadata
@@ -48,7 +49,7 @@ def reference_platform(environ=None) -> dict | None:
     >>> reference_platform({"MECHTOL_REPRODUCE_PLATFORM": "native"}) is None
     True
     """
-    environ = dict(environ if environ is not None else __import__("os").environ)
+    environ = dict(os.environ if environ is None else environ)
     if environ.get(PLATFORM_VARIABLE) or any(environ.get(v) for v in _PINS):
         return None
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
