@@ -67,6 +67,8 @@ def test_first_api_keyword_forms(fourbar):
     cycle = mechtol.sweep(fourbar, "theta6", [100, 110, 120])
     band = mechtol.error_band(cycle)
     assert np.array_equal(mechtol.error_band(fourbar, sweep=cycle).normal_error, band.normal_error)
+    with pytest.raises(mechtol.ArgumentError, match="sweep= gives the positions already"):   # was: sweep= won silently
+        mechtol.error_band(cycle, sweep=cycle)
     new = mechtol.check_band(band, [1], samples=300, seed=4).normal_error
     for old in (lambda: mechtol.check_band(fourbar, band, [1], samples=300, seed=4),
                 lambda: mechtol.check_band(fourbar, band, positions=[1], samples=300, seed=4),

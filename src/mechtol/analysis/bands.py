@@ -197,7 +197,8 @@ def error_band(positions: Sweep | Model, input: str | None = None, *, outputs: S
         does not move anywhere on the sweep.
     ArgumentError
         ``outputs`` names other than one, two or three outputs; ``input``, ``values`` or ``at``
-        with a Sweep; ``positions`` neither a Sweep nor a Model.
+        with a Sweep; ``sweep`` with a Sweep, or with ``input``, ``values`` or ``at``;
+        ``positions`` neither a Sweep nor a Model.
     ProblemError
         A name in ``outputs`` that is not an output; with a Model, no input to sweep or sweep
         values that are not a strictly monotone list of finite numbers.
@@ -242,6 +243,9 @@ def error_band(positions: Sweep | Model, input: str | None = None, *, outputs: S
         raise ArgumentError("an error band needs a point, two outputs (planar) or three (spatial), or one "
                             "scalar output")
     if sweep is not None:                            # the first API: error_band(model, sweep=...)
+        if isinstance(positions, Sweep) or input is not None or values is not None or at is not None:
+            raise ArgumentError("sweep= gives the positions already: give it with a Model alone, or pass the "
+                                "Sweep as the first argument")
         sw = sweep_of(sweep)
     else:
         sw = sweep_of(positions, input, values, at=at)
