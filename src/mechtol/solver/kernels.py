@@ -95,10 +95,16 @@ def compiler() -> str | None:
     """
     if os.environ.get("MECHTOL_COMPILE", "1") == "0":
         return None
-    for name in (os.environ.get("MECHTOL_CC"), "cc", "gcc"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
+    # every batched call asks (a failing column's bisection makes hundreds): the PATH search, ten
+    # stat calls, is done once for each setting of the variables it depends on
+    key = (os.environ.get("MECHTOL_CC"), os.environ.get("PATH"))
+    if key not in _FOUND:
+        _FOUND[key] = next((shutil.which(name) for name in (key[0], "cc", "gcc") if name and shutil.which(name)),
+                           None)
+    return _FOUND[key]
+
+
+_FOUND: dict = {}
 
 
 def compiler_version(cc: str) -> str:
