@@ -36,24 +36,31 @@ def add_tolerance_argument(parser):
     parser.add_argument("--tol", action="append", default=[], metavar="NAME=VALUE", help=TOL_HELP)
 
 
-def parse_tolerances(items: list[str]) -> dict[str, float]:
-    """``["r2=0.02"]`` -> ``{"r2": 0.02}`` (--tol); each name once, a positive finite value."""
+def _assignments(option: str, items: list[str], example: str, valid, invalid: str, twice) -> dict[str, float]:
+    """``NAME=VALUE`` items of a repeatable ``option`` as {name: number}: each name once (``twice(name,
+    old, new)`` words the refusal), each number ``valid`` (else ``invalid``)."""
     values = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise ArgumentError(f"--tol {item!r}: write NAME=VALUE, e.g. --tol r2=0.02")
+            raise ArgumentError(f"{option} {item!r}: write NAME=VALUE, e.g. {option} {example}")
         try:
             number = float(value)
         except ValueError:
-            raise ArgumentError(f"--tol {item!r}: {value!r} is not a number") from None
-        if not (math.isfinite(number) and number > 0):
-            raise ArgumentError(f"--tol {item!r}: a tolerance is a positive number")
+            raise ArgumentError(f"{option} {item!r}: {value!r} is not a number") from None
+        if not valid(number):
+            raise ArgumentError(f"{option} {item!r}: {invalid}")
         if name in values:
-            raise ArgumentError(f"--tol {name} is given twice: give each parameter once")
+            raise ArgumentError(f"{option} {name} is given twice{twice(values[name], number)}")
         values[name] = number
     return values
+
+
+def parse_tolerances(items: list[str]) -> dict[str, float]:
+    """``["r2=0.02"]`` -> ``{"r2": 0.02}`` (--tol); each name once, a positive finite value."""
+    return _assignments("--tol", items, "r2=0.02", lambda v: math.isfinite(v) and v > 0,
+                        "a tolerance is a positive number", lambda old, new: ": give each parameter once")
 
 
 def _integer(text: str, least: int, too_small: str) -> int:
@@ -79,22 +86,8 @@ def seed(text: str) -> int:
 
 def parse_at(items: list[str]) -> dict[str, float]:
     """``["theta6=120"]`` -> ``{"theta6": 120.0}``."""
-    values = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise ArgumentError(f"--at {item!r}: write NAME=VALUE, e.g. --at theta6=120")
-        try:
-            number = float(value)
-        except ValueError:
-            raise ArgumentError(f"--at {item!r}: {value!r} is not a number") from None
-        if not math.isfinite(number):
-            raise ArgumentError(f"--at {item!r}: the value must be finite")
-        if name in values:
-            raise ArgumentError(f"--at {name} is given twice ({values[name]:g} and {number:g}): give each input once")
-        values[name] = number
-    return values
+    return _assignments("--at", items, "theta6=120", math.isfinite, "the value must be finite",
+                        lambda old, new: f" ({old:g} and {new:g}): give each input once")
 
 
 def load_problem(args, *, outputs: bool = True):
