@@ -616,14 +616,7 @@ def cycle_reliability(positions: Sweep | Model, name: str | None = None, *, limi
             raise ArgumentError(f"{what} must be an integer >= {least}, got {v!r}")
     sw = sweep_of(positions, input, values, at=at)
     proc = process(sw, name, limit=limit)
-    var, dvar, cov = proc.moments
-    sigma = np.sqrt(np.maximum(var, 0.0))
-    pointwise = outside(proc.mean, sigma, proc.lower, proc.upper)
-    rate = crossing_rate(proc, var, dvar, cov)
-    crossings = _integral(rate, proc.values)
-    start = 0.0 if proc.closed else float(pointwise[0])
-    upcrossing = float(1.0 - (1.0 - start) * math.exp(-crossings))
-    bound = min(1.0, (float(pointwise.min()) if proc.closed else float(pointwise[0])) + crossings)
+    sigma, pointwise, rate, upcrossing, bound = _rice(proc)
     worst = int(np.argmax(pointwise))
     normal, normal_se = _first_order(proc, directions, (*_entropy(seed), 1))
     result = CycleReliability(proc.name, proc.input, proc.values, proc.lower, proc.upper, proc.deviation,
@@ -644,15 +637,36 @@ def _entropy(seed) -> tuple:
 RICE_GRID = 0.1
 
 
-def rice_converged(r: CycleReliability) -> bool:
+def _rice(proc: Process) -> tuple:
+    """The first-order process's sigma, share outside and crossing rate at each fine-grid position,
+    the upcrossing approximation and its bound."""
+    var, dvar, cov = proc.moments
+    sigma = np.sqrt(np.maximum(var, 0.0))
+    pointwise = outside(proc.mean, sigma, proc.lower, proc.upper)
+    rate = crossing_rate(proc, var, dvar, cov)
+    crossings = _integral(rate, proc.values)
+    start = 0.0 if proc.closed else float(pointwise[0])
+    upcrossing = float(1.0 - (1.0 - start) * math.exp(-crossings))
+    bound = min(1.0, (float(pointwise.min()) if proc.closed else float(pointwise[0])) + crossings)
+    return sigma, pointwise, rate, upcrossing, bound
+
+
+def _resolved(values, rate, pointwise_max: float, bound: float) -> bool:
+    fine = _integral(rate, values)
+    coarse = _integral(rate[0::2], values[0::2])
+    return abs(fine - coarse) <= RICE_GRID * max(fine, pointwise_max) and bound >= (1 - RICE_GRID) * pointwise_max
+
+
+def rice_converged(r: CycleReliability | Process) -> bool:
     """Whether the integral of the crossing rate is resolved by the grid: the fine grid's trapezoid
     against that of every other position (the sweep's own). A rate peaked between positions (a dead
     centre, where the error's rate vanishes at the position itself) is not, and then the
-    upcrossing approximation and its bound say nothing."""
-    fine = _integral(r.crossing_rate, r.values)
-    coarse = _integral(r.crossing_rate[0::2], r.values[0::2])
-    return (abs(fine - coarse) <= RICE_GRID * max(fine, r.pointwise_max)
-            and r.upcrossing_bound >= (1 - RICE_GRID) * r.pointwise_max)
+    upcrossing approximation and its bound say nothing. Of a result, or of a :class:`Process`
+    (what a cycle spec allocates against)."""
+    if isinstance(r, Process):
+        _, pointwise, rate, _, bound = _rice(r)
+        return _resolved(r.values, rate, float(pointwise.max()), bound)
+    return _resolved(r.values, r.crossing_rate, r.pointwise_max, r.upcrossing_bound)
 
 
 def _notes(r: CycleReliability) -> tuple:
@@ -693,6 +707,14 @@ def _notes(r: CycleReliability) -> tuple:
     return tuple(notes)
 
 
+def _margin(proc: Process, y, nominal_y, normal):
+    """The distance inside the band of solved outputs y (declared units, one column each) at a position
+    whose nominal outputs are ``nominal_y`` and (a point's) unit path normal ``normal``."""
+    x = y - nominal_y[:, None] if proc.deviation else y
+    x = normal @ x if normal is not None else x[0]
+    return np.minimum(proc.upper - x, x - proc.lower)
+
+
 def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress) -> dict:
     """Common samples solved at every position of the sweep, then between positions where needed."""
     model = sw.model
@@ -702,12 +724,6 @@ def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress) -> dict
     comps = [c.index("outputs", o) for o in proc.components]
     refs = [Reference.of(sw.solution(k)) for k in range(n)]
     nominal = sw.y[:, comps] / c.y_scale[comps]
-
-    def margin(y, j, nominal_y):
-        """The distance inside the band at fine position j of solved outputs y (declared, per column)."""
-        x = y - nominal_y[:, None] if proc.deviation else y
-        x = proc.normal[j] @ x if proc.normal is not None else x[0]
-        return np.minimum(proc.upper - x, x - proc.lower)
 
     X = sample(model, samples, seed)
     kind = np.zeros(samples, dtype=np.int8)                  # the first failed solve's status (0: none)
@@ -720,7 +736,8 @@ def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress) -> dict
             ks = range(g, min(g + STACK, n))
             for k, res in zip(ks, solve_stacked(c, [(refs[k], X[:, cols]) for k in ks])):
                 y = res.y[comps] / c.y_scale[comps][:, None]
-                grid[cols, k] = np.where(res.status == OK, margin(y, 2 * k, nominal[k]), -np.inf)
+                inside = _margin(proc, y, nominal[k], None if proc.normal is None else proc.normal[2 * k])
+                grid[cols, k] = np.where(res.status == OK, inside, -np.inf)
                 first = (kind[cols] == 0) & (res.status != OK)
                 kind[cols] = np.where(first, res.status, kind[cols])
                 done += res.status.size
@@ -819,9 +836,8 @@ def _refine(sw, proc, X, grid, out, kind, distinct) -> tuple[int, int]:
             results = solve_stacked(c, [(Reference.of(at.solution(j)), X[:, owner[idx]]) for j, idx in zip(part, need)])
             for j, idx, res in zip(part, need, results):
                 y = res.y[comps] / c.y_scale[comps][:, None]
-                x = y - nominal[j][:, None] if proc.deviation else y
-                x = normal[j] @ x if normal is not None else x[0]
-                new[idx] = np.where(res.status == OK, np.minimum(proc.upper - x, x - proc.lower), -np.inf)
+                inside = _margin(proc, y, nominal[j], None if normal is None else normal[j])
+                new[idx] = np.where(res.status == OK, inside, -np.inf)
                 first = (kind[owner[idx]] == 0) & (res.status != OK)
                 kind[owner[idx][first]] = res.status[first]
         m_new_left = np.full(samples, np.inf)

@@ -221,7 +221,7 @@ def second_order(solution: Solution | Model, at: Mapping[str, float] | None = No
     # as the DLM's stack-ups: a Hessian that overflows (or a negative variance of round-off's making
     # gone below zero) is an error naming the output, not a NaN in the table
     where = c.format_at(ref.q)
+    sigma = np.sqrt(np.maximum(var, 0.0))
     non_finite(c.output_names, shift, "the second-order mean shift of output", where)
-    non_finite(c.output_names, np.sqrt(np.maximum(var, 0.0)), "the second-order sigma of output", where)
-    return SecondOrder(c.output_names, y / ys, y / ys + shift, shift, np.sqrt(np.maximum(var, 0.0)) / ys,
-                       np.sqrt(var1) / ys)
+    non_finite(c.output_names, sigma, "the second-order sigma of output", where)
+    return SecondOrder(c.output_names, y / ys, y / ys + shift, shift, sigma / ys, np.sqrt(var1) / ys)

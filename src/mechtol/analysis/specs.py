@@ -20,7 +20,7 @@ from scipy import special
 
 from ..errors import AllocationError
 from ..solver.assembly import solve, sweep
-from .cycle import crossing_rate, cycle_reliability, levels_of, outside, process, rice_converged
+from .cycle import crossing_rate, levels_of, outside, process, rice_converged
 from .dlm import sensitivity, sensitivity_along
 from .ellipse import path_normal
 from .ellipsoid import normal_plane, normal_spread
@@ -151,7 +151,7 @@ def linearise_cycle(model, spec, names) -> _Linearised:
                                   f"clearance or zone ({b.name})")
     sw = sweep(model, spec.over)
     proc = process(sw, spec.point or spec.output, limit=spec.limit)
-    if not rice_converged(cycle_reliability(sw, spec.point or spec.output, limit=spec.limit, directions=1)):
+    if not rice_converged(proc):
         # the constraint is the first-order bound: on a grid that misses the crossing rate's peak it
         # bounds nothing, and the allocation would meet a number the mechanism does not
         raise AllocationError(f"spec '{spec.name}': the sweep of {spec.over} ({len(sw)} positions) does not "
