@@ -382,7 +382,7 @@ class AssemblyError(SolveError):
     ...     print(bool(41 < err.value <= math.degrees(math.asin(2 / 3))))
     ...     print(err)
     True
-    the mechanism cannot be assembled beyond theta2 = 41.8... deg on the way to theta2 = 60: ...
+    the mechanism cannot be assembled beyond theta2 = 41... deg on the way from theta2 = 0 to 60: ...
     """
 
     def __init__(self, message, value=None):
@@ -444,12 +444,14 @@ class Stuck(Exception):
     """Continuation could not go on: raised by :func:`mechtol.solver.newton.walk`, worded by its caller.
 
     ``fraction`` is how far along the path it got, ``U``, ``X``, ``q`` the last
-    assembled position, ``condition`` and ``unknowns`` the diagnosis of dh/dU there.
+    assembled position, ``condition`` and ``unknowns`` the diagnosis of dh/dU there; ``reason``
+    ``"dead point"`` where the next step would change a closure's assembly sense (a dead point
+    lies just ahead), else empty (Newton fails or would jump however small the step).
     """
 
-    def __init__(self, fraction, U, X, q, condition, unknowns):
+    def __init__(self, fraction, U, X, q, condition, unknowns, reason: str = ""):
         self.fraction, self.U, self.X, self.q = fraction, U, X, q
-        self.condition, self.unknowns = condition, unknowns
+        self.condition, self.unknowns, self.reason = condition, unknowns, reason
         super().__init__(f"stuck at {fraction:.6g} of the way")
 
 

@@ -144,7 +144,7 @@ def test_a_sweep_that_fails_is_said_on_the_page(tmp_path, problems):
     r = _Reader()
     r.feed(page)
     assert "Over the cycle" in r.h2
-    assert "The sweep over the cycle failed: theta6: the mechanism cannot be assembled beyond theta6 = 326.176" in page
+    assert "The sweep over the cycle failed: theta6: the mechanism cannot be assembled beyond theta6 = 326.17" in page
     assert main(["report", str(path), "--format", "csv", "--out", str(tmp_path / "csv"), "--samples", "1000",
                  "--quiet"]) == 0
     assert "cannot be assembled beyond" in (tmp_path / "csv" / "failed.csv").read_text()

@@ -28,16 +28,16 @@ def test_the_vectorised_step_equals_the_interpreted_one(fourbar, tmp_path, monke
     R = Reference.of(ref)
     U0 = np.asfortranarray(R.predict(X))
     vector = BatchSolver(c)
-    U1, y1, h1 = vector(X, R.q, U0, U0, R.U, R.scale)
+    U1, y1, h1 = vector(X, R.q, U0, U0, R.U, R.scale, R.sense)
     assert vector._vector_step, "the vectorised path was not taken"
     assert len(list(tmp_path.glob("*_simd_*.so"))) == 1 and len(list(tmp_path.glob("*_simd_*.sha256"))) == 1
     monkeypatch.setenv("MECHTOL_COMPILE", "0")
-    U2, y2, h2 = BatchSolver(c)(X, R.q, U0, U0, R.U, R.scale)
+    U2, y2, h2 = BatchSolver(c)(X, R.q, U0, U0, R.U, R.scale, R.sense)
     assert U1 == pytest.approx(U2, rel=1e-12, abs=0) and y1 == pytest.approx(y2, rel=1e-12, abs=0)
     assert np.array_equal(h1[3], h2[3]) and np.isfinite(h1[2]).all()
     monkeypatch.delenv("MECHTOL_COMPILE")
     # a column's numbers do not depend on the other columns of its call, nor on where it sits in it
-    part = BatchSolver(c)(X[:, 7:20], R.q, U0[:, 7:20], U0[:, 7:20], R.U, R.scale)
+    part = BatchSolver(c)(X[:, 7:20], R.q, U0[:, 7:20], U0[:, 7:20], R.U, R.scale, R.sense)
     assert np.array_equal(part[0], U1[:, 7:20]) and np.array_equal(part[1], y1[:, 7:20])
 
 
@@ -53,10 +53,10 @@ def test_the_scalar_compiled_step_is_the_interpreted_one(fourbar, tmp_path, monk
     R = Reference.of(ref)
     U0 = np.asfortranarray(R.predict(X))
     compiled = BatchSolver(c)
-    U1, y1, h1 = compiled(X, R.q, U0, U0, R.U, R.scale)
+    U1, y1, h1 = compiled(X, R.q, U0, U0, R.U, R.scale, R.sense)
     assert compiled._library, "the compiled path was not taken"
     monkeypatch.setenv("MECHTOL_COMPILE", "0")
-    U2, y2, h2 = BatchSolver(c)(X, R.q, U0, U0, R.U, R.scale)
+    U2, y2, h2 = BatchSolver(c)(X, R.q, U0, U0, R.U, R.scale, R.sense)
     assert np.array_equal(U1, U2) and np.array_equal(y1, y2) and np.array_equal(h1, h2)
 
 

@@ -39,12 +39,17 @@ import numpy as np
 from .. import solver_options
 from ..errors import ProblemError, checked_number, did_you_mean, located
 from . import clearances, processes
-from .declarations import unit_scale
+from .declarations import _ANGLE_UNITS, unit_scale
 from .rates import Rates, input_rates, rate_scale
 from .expression import parse, parse_equation, parse_vector_term
 from .spatial import is_spatial, orientation_closure, term_components
 
-__all__ = ["CompiledModel"]
+__all__ = ["CompiledModel", "RESIDUAL_FLOOR"]
+
+#: the yardstick of an equation's residual is the size of its terms, sum_j |dh/dz_j z_j|, but at least
+#: this fraction of what they are with every variable at its own magnitude (CompiledModel.x_reference,
+#: u_reference, q_reference): never zero where the terms all vanish, unchanged where they do not
+RESIDUAL_FLOOR = 1e-3
 
 logger = logging.getLogger(__name__)
 
@@ -103,6 +108,8 @@ class CompiledModel:
         #: the highest time derivative the outputs take (0: none); the unknowns' rates, dt(u) and
         #: dt2(u), are then unknowns too, solving the equations' own derivatives dt(h) = 0, dt2(h) = 0
         self.rate_order = rates.order(y)
+        #: each output row's own highest time derivative (0: a position, 1: a velocity, 2: an acceleration)
+        self.output_rate_orders = tuple(rates.order(y[i]) for i in range(y.shape[0]))
         unknown_names, rate_units = [u.name for u in unknowns], []
         if self.rate_order:
             h, added = rates.augment(h, self.rate_order)
@@ -186,6 +193,17 @@ class CompiledModel:
         self.input_values = np.array([i.value for i in inputs]) * self.q_scale
         #: the guesses; a rate's is 0 (its equations are linear in it: Newton's first step solves them)
         self.guess = np.array([u.guess for u in unknowns] + [0.0] * len(unknowns) * self.rate_order) * self.u_scale
+        # each variable's own magnitude (internal units), the floor of the residual's yardstick (see
+        # RESIDUAL_FLOOR): a parameter's mean, an unknown's guess, an input's value or sweep ends, at least
+        # a radian for an angle; an unknown's rate takes its unknown's (per second)
+        self.x_reference = np.abs(self.nominal)
+        spans = [np.abs(np.array([i.value, *(i.sweep[:2] if i.sweep else ())], dtype=float)).max() for i in inputs]
+        angle_inputs = np.array([i.unit in _ANGLE_UNITS for i in inputs], dtype=bool)
+        self.q_reference = np.where(angle_inputs, np.maximum(np.array(spans, dtype=float) * self.q_scale, 1.0),
+                                    np.array(spans, dtype=float) * self.q_scale) if inputs else np.zeros(0)
+        angle = np.array([u.unit in _ANGLE_UNITS for u in unknowns], dtype=bool)
+        u_ref = np.abs(np.array([u.guess for u in unknowns], dtype=float)) * self.u_scale[:len(unknowns)]
+        self.u_reference = np.tile(np.where(angle, np.maximum(u_ref, 1.0), u_ref), 1 + self.rate_order)
 
     def _functions(self, B) -> None:
         """The Functions every analysis shares (``B`` = dh/dU, already built)."""
@@ -200,8 +218,20 @@ class CompiledModel:
         U_reach = casadi.fmin(casadi.fabs(U), casadi.DM(turn)) if U.shape[0] else U
         q_turn = [2.0 * math.pi if i.unit == "deg" else math.inf for i in self.model.inputs.values()]
         q_reach = casadi.fmin(casadi.fabs(q), casadi.DM(q_turn)) if q.shape[0] else q
-        self.size = (casadi.mtimes(casadi.fabs(A), casadi.fabs(X)) + casadi.mtimes(casadi.fabs(B), U_reach)
-                     + casadi.mtimes(casadi.fabs(Hq), q_reach))
+        size = (casadi.mtimes(casadi.fabs(A), casadi.fabs(X)) + casadi.mtimes(casadi.fabs(B), U_reach)
+                + casadi.mtimes(casadi.fabs(Hq), q_reach))
+        #: ... but at least RESIDUAL_FLOOR of the terms at each variable's own magnitude: where every term
+        #: vanishes at the solution (a drive phi = q at 0 deg, a lock of two links drawn parallel, its
+        #: rates), a yardstick of zero would make round-off a residual of 1
+        floor = RESIDUAL_FLOOR * (casadi.mtimes(casadi.fabs(A), casadi.DM(self.x_reference))
+                                  + casadi.mtimes(casadi.fabs(B), casadi.DM(self.u_reference))
+                                  + casadi.mtimes(casadi.fabs(Hq), casadi.DM(self.q_reference)))
+        self.size = casadi.fmax(size, floor)
+        #: the closures of dh/dU: the diagonal blocks (rows, columns) of its block triangular form, each
+        #: a part of the mechanism that closes on the ones before it (a dyad of a linkage, a drive, a
+        #: lock); the sign of each block's determinant is that closure's assembly sense, which
+        #: continuation keeps (mechtol.solver.newton.orientation)
+        self.closures = _closures(B.sparsity()) if U.shape[0] else ()
         self.residual = casadi.Function("residual", [X, U, q], [self.h], xuq, ["h"])
         self.output = casadi.Function("output", [X, U, q], [self.y], xuq, ["y"])
         self.linearization = casadi.Function(
@@ -217,11 +247,12 @@ class CompiledModel:
         else:
             self.residual_u = self.rootfinder = self.corrector = None
 
-    def loop_points(self, X, U, q) -> list[np.ndarray]:
-        """Each planar loop's vectors laid end to end from the origin at (X, U, q): an (n + 1) x 2
-        array of points per loop (the last one back at the origin), for drawing the mechanism."""
+    def loop_terms(self) -> list[tuple[object, list]]:
+        """Each planar loop with its terms as 2-vectors of the graph (SX, in X, U and q), in the order
+        written: what :meth:`loop_points` draws and the closure slacks of
+        :mod:`mechtol.analysis.lockup` are made of. Built once."""
         def build():
-            pieces = []
+            out = []
             for lp in self.model.loops:
                 if lp.spatial or not lp.vectors:
                     continue
@@ -237,7 +268,16 @@ class CompiledModel:
                     else:
                         mag, ang = parse_vector_term(t, self._lookup, candidates=self._lookup.names)
                         terms.append(casadi.vertcat(mag * casadi.cos(ang), mag * casadi.sin(ang)))
-                pieces.append(casadi.horzcat(*terms))
+                out.append((lp, terms))
+            return out
+
+        return self.memo("loop terms", build)
+
+    def loop_points(self, X, U, q) -> list[np.ndarray]:
+        """Each planar loop's vectors laid end to end from the origin at (X, U, q): an (n + 1) x 2
+        array of points per loop (the last one back at the origin), for drawing the mechanism."""
+        def build():
+            pieces = [casadi.horzcat(*terms) for _, terms in self.loop_terms()]
             return casadi.Function("loop_terms", [self.X, self.U, self.q], pieces)
 
         f = self.memo("loop points", build)
@@ -336,6 +376,15 @@ class CompiledModel:
         for name, value, inp in zip(self.input_names, q / self.q_scale, self.model.inputs.values()):
             parts.append(f"{name} = {value:.6g}" + (f" {inp.unit}" if inp.unit else ""))
         return ", ".join(parts) or "(no inputs)"
+
+
+def _closures(pattern) -> tuple:
+    """The diagonal blocks of a square pattern's block triangular form (Dulmage-Mendelsohn), each as
+    (rows, columns) index arrays in a fixed order, so that the sign of its determinant is comparable
+    between evaluations."""
+    nb, rowperm, colperm, rowblock, colblock, _, _ = pattern.btf()
+    return tuple((np.array(rowperm[rowblock[k]:rowblock[k + 1]], dtype=int),
+                  np.array(colperm[colblock[k]:colblock[k + 1]], dtype=int)) for k in range(nb))
 
 
 def _symbols(items):

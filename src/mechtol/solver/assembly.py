@@ -350,6 +350,15 @@ class Sweep:
         return Solution(self.model, self.X, self.U[k], self.q[k], self.y[k], float(self.residual[k]),
                         declared)
 
+    def held(self) -> tuple[dict, dict]:
+        """The other inputs' values and the parameters the sweep was solved with (declared units; only
+        the parameters away from their means): ``at=`` and ``parameters=`` to solve its positions again."""
+        c = self.model.compiled
+        at = {n: float(self.q[0][k] / c.q_scale[k]) for k, n in enumerate(c.input_names) if n != self.input}
+        params = {n: float(self.X[k] / c.x_scale[k]) for k, n in enumerate(c.parameter_names)
+                  if self.X[k] != c.nominal[k]}
+        return at, params
+
     def output(self, name: str) -> np.ndarray:
         """One output along the sweep, declared units."""
         c = self.model.compiled
@@ -515,12 +524,18 @@ def _continue(model: Model, X, q0, k_in, U, v_from, v_to, res, lin=None):
         return walk(c, X, qa, X, qb, U, res, lin)
     except Stuck as stuck:
         v = v_from + stuck.fraction * (v_to - v_from)
+        name = c.input_names[k_in]
+        where = (f"the mechanism cannot be assembled beyond {c.format_at(stuck.q)} on the way from "
+                 f"{name} = {v_from:g} to {v_to:g}")
+        if stuck.reason == "dead point":
+            why = ("a dead point: there the assembly folds (dh/dU changes sign), and beyond it lies only the "
+                   "other assembly, which mechtol does not answer on")
+        else:
+            why = ("no assembly beyond it on this branch: Newton fails or would jump to another assembly however "
+                   "small the step (a dead point, or the end of the range where the mechanism assembles)")
         raise AssemblyError(
-            f"the mechanism cannot be assembled beyond {c.format_at(stuck.q)} on the way to "
-            f"{c.input_names[k_in]} = {v_to:g}: Newton fails or would jump to another "
-            f"branch however small the step; there dh/dU has condition number {stuck.condition:.3g} "
-            f"(a toggle position if large); unknowns involved: {', '.join(stuck.unknowns)}",
-            value=v) from None
+            f"{where}: {why}; there dh/dU has condition number {stuck.condition:.3g} (a dead point if large); "
+            f"unknowns involved: {', '.join(stuck.unknowns)}", value=v) from None
 
 
 def solution_of(subject: Solution | Model, at: Mapping[str, float] | None = None, *,

@@ -58,9 +58,10 @@ import numpy as np
 from ..errors import ConvergenceError
 from ..solver_options import cache_dir
 from .kernels import WIDTH, VectorStep, cached_library, compiler
-from .newton import RTOL, linearize, singular_error
+from .newton import RTOL, SENSE_BLOCK, linearize, orientation, singular_error
 
 __all__ = ["BatchSolver", "BatchResult", "Reference", "batch_solver", "solve_many", "solve_stacked", "STATUS",
+           "sensed_closures", "SENSE_BLOCK",
            "NEWTON_PASSES", "cache_dir", "compiler", "COMPILE_THRESHOLD"]
 
 logger = logging.getLogger(__name__)
@@ -127,7 +128,8 @@ class BatchSolver:
     - ``y``: the outputs there;
     - ``check``: four rows, the scaled residual max|h_i scale_i| at the start and at U, the sum
       |h| + |y| at U (not finite: a failed evaluation; a maximum would hide a NaN), and the
-      branch flag (1: U is far from U_pred against the stride U_pred - U_ref).
+      branch flag (1: U is far from U_pred against the stride U_pred - U_ref, or a closure's
+      determinant at U has the sign opposite to the reference's ``sense``: the other assembly).
 
     The step is generated as C for :data:`GROUP` columns, compiled once (cached on disk) and
     mapped over as many groups as a call needs, split across ``threads``; without a compiler
@@ -209,16 +211,17 @@ class BatchSolver:
             self._evaluators[key] = (run, buf, ins, outs, width)
         return self._evaluators[key]
 
-    def __call__(self, X, q, U, U_pred, U_ref, scale):
+    def __call__(self, X, q, U, U_pred, U_ref, scale, sense):
         """One step for every column; returns (U, y, check), one column per column of X.
 
-        ``q``, ``U_ref`` and ``scale`` may be single vectors (shared by every column) or one
+        ``q``, ``U_ref``, ``scale`` and ``sense`` (the reference's assembly sense of each closure of
+        :func:`sensed_closures`, 0: not checked) may be single vectors (shared by every column) or one
         column each; the rest one column each. Column-major (Fortran-ordered) arrays are read
         and written in place, without a copy. Nothing is decided here: see :func:`solve_stacked`.
         """
         X = np.asarray(X, dtype=float)
         N = X.shape[1]
-        columns = [X, q, U, U_pred, U_ref, scale]
+        columns = [X, q, U, U_pred, U_ref, scale, sense]
         shared = [np.ndim(a) == 1 for a in columns]
         # every call runs vectorised where that code can be had (built once per model, ~0.3 s for the
         # four-bar, then cached on disk; shared inputs by a zero stride): a column's numbers never depend on the other
@@ -263,29 +266,43 @@ class BatchSolver:
         return tuple(results)
 
 
+def sensed_closures(c) -> list[int]:
+    """The closures (:attr:`~mechtol.model.compiled.CompiledModel.closures`) whose assembly sense every
+    column's solution must share with its reference: those of at most
+    :data:`mechtol.solver.newton.SENSE_BLOCK` unknowns (a dyad is two; a larger block, a frame's, has no
+    assembly to flip, and a costly determinant)."""
+    return [k for k, (rows, _) in enumerate(c.closures) if rows.size <= SENSE_BLOCK]
+
+
 def _step_function(c) -> casadi.Function:
     """The per-column step of :class:`BatchSolver` as one CasADi Function (see its docstring)."""
     n_u, n_p, n_q = c.U.shape[0], c.X.shape[0], c.q.shape[0]
     h_B = casadi.Function("h_B", [c.X, c.U, c.q], [c.h, casadi.jacobian(c.h, c.U)])
-    h_y = casadi.Function("h_y", [c.X, c.U, c.q], [c.h, c.y])
+    sensed = sensed_closures(c)
+    J = casadi.jacobian(c.h, c.U) if n_u else None
+    dets = [casadi.det(J[list(c.closures[k][0]), list(c.closures[k][1])]) for k in sensed]
+    h_y = casadi.Function("h_y", [c.X, c.U, c.q], [c.h, c.y, casadi.vertcat(*dets) if dets else casadi.SX(0, 1)])
     Sym = casadi.SX if n_u <= INLINE_SOLVE else casadi.MX
     X, q, U, U_pred, U_ref = (Sym.sym(n, k) for n, k in (("X", n_p), ("q", n_q), ("U", n_u), ("U_pred", n_u),
                                                          ("U_ref", n_u)))
     scale = Sym.sym("scale", c.h.shape[0])
+    sense = Sym.sym("sense", len(sensed))
     h0, B0 = h_B(X, U, q)
     if n_u:
         step = casadi.solve(B0, h0) if Sym is casadi.SX else casadi.solve(B0, h0, "qr")
         U1 = U - step
     else:
         U1 = U
-    h1, y = h_y(X, U1, q)
+    h1, y, det1 = h_y(X, U1, q)
     res0 = casadi.mmax(casadi.fabs(h0 * scale)) if n_u else Sym(0)
     res1 = casadi.mmax(casadi.fabs(h1 * scale)) if n_u else Sym(0)
     total = casadi.sum1(casadi.fabs(h1)) + casadi.sum1(casadi.fabs(y))
     jump = _distance(c, U1, U_pred) > casadi.fmax(0.5 * _distance(c, U_pred, U_ref), 1e-3) if n_u else Sym(0)
-    return casadi.Function("newton_column", [X, q, U, U_pred, U_ref, scale],
+    if sensed:       # a closure whose determinant has the sign opposite to its reference's: the other assembly
+        jump = casadi.fmax(jump, casadi.mmax(det1 * sense < 0))
+    return casadi.Function("newton_column", [X, q, U, U_pred, U_ref, scale, sense],
                            [U1, y, casadi.vertcat(res0, res1, total, jump)],
-                           ["X", "q", "U", "U_pred", "U_ref", "scale"], ["U_next", "y", "check"])
+                           ["X", "q", "U", "U_pred", "U_ref", "scale", "sense"], ["U_next", "y", "check"])
 
 
 def _distance(c, a, b):
@@ -315,6 +332,8 @@ class Reference:
     q: np.ndarray
     dU_dX: np.ndarray
     scale: np.ndarray
+    #: the assembly sense of each closure of :func:`sensed_closures` here (+1, -1; 0 where singular)
+    sense: np.ndarray
 
     @classmethod
     def of(cls, solution) -> Reference:
@@ -341,7 +360,8 @@ class Reference:
             reach[list(b.columns)] = b.radius
         spread = np.abs(lin.A) @ reach + (np.abs(lin.B) @ (np.abs(dU_dX) @ reach) if lin.B.size else 0.0)
         size = np.maximum(lin.size.ravel(), spread.ravel())
-        return cls(solution.X, solution.U, solution.q, dU_dX, 1.0 / (size + 1e-300))
+        sense = orientation(c, lin.B)[sensed_closures(c)] if lin.B.size else np.zeros(0)
+        return cls(solution.X, solution.U, solution.q, dU_dX, 1.0 / (size + 1e-300), sense)
 
     def predict(self, X: np.ndarray, rows=None) -> np.ndarray:
         """The linear prediction U_ref + dU/dX (X - X_ref) of every column of X; ``rows``: the only rows
@@ -415,8 +435,9 @@ def solve_stacked(c, parts: Sequence[tuple[Reference, np.ndarray]], *, retry: bo
         U_lin[:, start:stop] = ref.predict(X[:, start:stop], drawn)
     refs = [ref for ref, _ in parts]
     # a reference vector the same for every part is shared by every column (a sweep's design)
-    X_ref, U_ref, q, scale = (_per_column(refs, field, sizes, bounds) for field in ("X", "U", "q", "scale"))
-    U, y, good, jump = _newton(solver, X, q, U_lin, U_lin, U_ref, scale, tol)
+    X_ref, U_ref, q, scale, sense = (_per_column(refs, field, sizes, bounds)
+                                     for field in ("X", "U", "q", "scale", "sense"))
+    U, y, good, jump = _newton(solver, X, q, U_lin, U_lin, U_ref, scale, sense, tol)
     status = np.where(good, OK, np.where(jump, BRANCH_JUMP, NOT_CONVERGED)).astype(np.int8)
     recovered = np.full(X.shape[1], -1, dtype=np.int8)     # the first-pass kind of a recovered column
     reached = np.full(X.shape[1], np.nan)
@@ -425,7 +446,8 @@ def solve_stacked(c, parts: Sequence[tuple[Reference, np.ndarray]], *, retry: bo
     # non-finite output, counted not_converged
     if retry and bad.size and c.U.shape[0]:
         U_c, y_c, ok_c, reached_c = _continue(solver, _take(X, bad), _take(q, bad), _take(X_ref, bad),
-                                               _take(U_ref, bad), _take(U_lin, bad), _take(scale, bad), tol)
+                                               _take(U_ref, bad), _take(U_lin, bad), _take(scale, bad),
+                                               _take(sense, bad), tol)
         # a first-pass jump that continuation lands on again was on the branch all the same
         same = np.zeros(bad.size, dtype=bool)
         again = np.flatnonzero(ok_c & (status[bad] == BRANCH_JUMP))
@@ -484,7 +506,7 @@ def _wrapped(c, d):
     return d
 
 
-def _newton(solver, X, q, U0, U_pred, U_ref, scale, tol, passes=NEWTON_PASSES):
+def _newton(solver, X, q, U0, U_pred, U_ref, scale, sense, tol, passes=NEWTON_PASSES):
     """Newton steps for every column from U0 until its scaled residual is below ``tol``.
 
     A column takes another step (a batched pass over those that need one) while its last
@@ -492,13 +514,13 @@ def _newton(solver, X, q, U0, U_pred, U_ref, scale, tol, passes=NEWTON_PASSES):
     far better once it is close), at most ``passes`` steps in all. Returns (U, y, solved:
     converged, finite and on the branch, jump: converged on another branch).
     """
-    U, y, check = solver(X, q, U0, U_pred, U_ref, scale)
+    U, y, check = solver(X, q, U0, U_pred, U_ref, scale, sense)
     todo = np.flatnonzero(~(check[1] <= tol) & (check[1] < PROGRESS * check[0]) & np.isfinite(check[2]))
     for _ in range(passes - 1):
         if not todo.size:
             break
         U_k, y_k, check_k = solver(_take(X, todo), _take(q, todo), _take(U, todo), _take(U_pred, todo),
-                                   _take(U_ref, todo), _take(scale, todo))
+                                   _take(U_ref, todo), _take(scale, todo), _take(sense, todo))
         _put(U, todo, U_k)
         _put(y, todo, y_k)
         check[:, todo] = check_k
@@ -508,7 +530,7 @@ def _newton(solver, X, q, U0, U_pred, U_ref, scale, tol, passes=NEWTON_PASSES):
     return U, y, converged & ~jump, jump
 
 
-def _continue(solver, X, q, X_ref, U_ref, U_lin, scale, tol):
+def _continue(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol):
     """Continuation of failed columns from the reference design to their own, all at once.
 
     Along X(s) = X_ref + s (X - X_ref) each column keeps the last assembled point s_ok (with
@@ -558,8 +580,8 @@ def _continue(solver, X, q, X_ref, U_ref, U_lin, scale, tol):
         slope[:, on] = (Uo[:, on] - _take(U_prev, a[on])) / (so[on] - s_prev[a[on]])
         U_pred = np.asfortranarray(Uo + slope * (t - so))
         X_t = np.asfortranarray((X_ref if shared else _take(X_ref, a)) + t * _take(dX, a))
-        U_t, y_t, good, jump = _newton(solver, X_t, _take(q, a), U_pred, U_pred, Uo, _take(scale, a), tol,
-                                       CONTINUATION_PASSES)
+        U_t, y_t, good, jump = _newton(solver, X_t, _take(q, a), U_pred, U_pred, Uo, _take(scale, a),
+                                       _take(sense, a), tol, CONTINUATION_PASSES)
         if y_out is None:
             y_out = np.full((y_t.shape[0], n), np.nan, order="F")
         moved = a[good]

@@ -37,7 +37,8 @@ import numpy as np
 from ..errors import ConvergenceError, SingularError, Stuck, checkpoint, interrupted
 
 __all__ = ["RTOL", "PRECISE", "COND_LIMIT", "COND_WARN", "Linearization", "linearize", "condition", "condition_limit",
-           "null_unknowns", "newton", "involved_unknowns", "walk", "off_branch", "wrap_angle"]
+           "null_unknowns", "newton", "involved_unknowns", "walk", "off_branch", "wrap_angle", "orientation",
+           "MAX_MOTION", "SENSE_BLOCK"]
 
 #: residual tolerance, relative to the size of the terms of each equation
 RTOL = 1e-9
@@ -52,9 +53,15 @@ COND_WARN = 1e4
 #: Newton steps of our own after CasADi's solver when its absolute stopping test came too early
 REFINE_STEPS = 8
 #: continuation: the smallest step, as a fraction of the path, before a walk gives up
-MIN_STEP = 2.0**-12
+MIN_STEP = 2.0**-20
 #: continuation: at most this many steps per walk (a walk creeping towards a limit stops)
 MAX_STEPS = 400
+#: continuation: a step moves no unknown further than this by its prediction: radians for an angle,
+#: a fraction of its own magnitude for any other unknown (about 11 deg: far less than the distance
+#: between two assemblies of a linkage away from its dead points)
+MAX_MOTION = 0.2
+#: closures of at most this many unknowns keep their assembly sense (a dyad has two, a triad six)
+SENSE_BLOCK = 6
 
 
 def wrap_angle(a):
@@ -209,6 +216,56 @@ def involved_unknowns(c, B: np.ndarray, worst) -> list[str]:
     return names
 
 
+def orientation(c, B: np.ndarray) -> np.ndarray:
+    """The assembly sense of each closure of ``c`` at a position: the sign (+1, -1; 0 where exactly
+    singular) of the determinant of each diagonal block of dh/dU in its block triangular form
+    (:attr:`~mechtol.model.compiled.CompiledModel.closures`): for a dyad of a linkage, which side of the
+    line through its ends its middle joint lies on; det(dh/dU) is their product.
+
+    A continuous path of regular positions keeps every sign: a sign that changes between two steps
+    is a dead point crossed (the closure folds) or a jump to another assembly. A closure of more than
+    :data:`SENSE_BLOCK` unknowns (a frame's equilibrium) is not a linkage's closure: its sign is given
+    as 0, not checked (a frame's limit points and bifurcations are found by its own path).
+    """
+    B = np.asarray(B, dtype=float)
+    out = np.zeros(len(c.closures))
+    for k, (rows, cols) in enumerate(c.closures):
+        if rows.size > SENSE_BLOCK:
+            continue
+        block = B[np.ix_(rows, cols)]
+        if np.all(np.isfinite(block)):
+            out[k] = np.sign(block[0, 0]) if block.size == 1 else np.linalg.slogdet(block)[0]
+    return out
+
+
+def _yardsticks(c, U: np.ndarray, tangent: np.ndarray) -> np.ndarray:
+    """What a step's motion of each unknown is measured against, fixed for a walk at its start: a
+    radian for an angle; for the other unknowns one yardstick per declared unit, the largest magnitude
+    among the unknowns of that unit at the start, where the first tangent predicts them at the end of
+    the path, and their declared guesses (c.u_reference): a slider's travel against the travels, a
+    frame's displacements against the largest of them, never a quantity against its own value near 0;
+    0 (not counted) for the unknowns' rates, which do not decide an assembly."""
+    n = c.U.shape[0] // (1 + c.rate_order)
+    ref = np.zeros(U.shape[0])
+    end = np.abs(U[:n] + tangent[:n]) if np.all(np.isfinite(tangent[:n])) else np.zeros(n)
+    size = np.maximum(np.maximum(np.abs(U[:n]), end), c.u_reference[:n])
+    units = np.array([str(u) for u in c.unknown_units[:n]], dtype=object)
+    for unit in set(units[~c.angle_unknowns[:n]]):
+        same = (units == unit) & ~c.angle_unknowns[:n]
+        ref[:n][same] = size[same].max()
+    ref[:n][c.angle_unknowns[:n]] = 1.0
+    return ref
+
+
+def _motion(tangent: np.ndarray, ref: np.ndarray) -> float:
+    """How far the unknowns move per unit of the path parameter, predicted by the tangent: the largest
+    |dU_j/ds| over its yardstick (:func:`_yardsticks`; an unknown whose yardstick is 0 does not count)."""
+    counted = ref > 0
+    if not np.any(counted):
+        return 0.0
+    return float(np.max(np.abs(tangent[counted]) / ref[counted]))
+
+
 def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
     """Continuation along the straight line (X, q) = (Xa, qa) + s ((Xb, qb) - (Xa, qa)), s: 0 -> 1.
 
@@ -217,22 +274,41 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
     tangent dU/ds = -B^-1 (A dX/ds + Hq dq/ds), corrects with Newton, and is
     halved when Newton fails or lands on another branch. Returns U at s = 1, its
     residual and its linearization; raises :class:`~mechtol.errors.Stuck` otherwise.
+
+    Invariants that make the branch test trustworthy whatever the length of the path:
+
+    - a step moves no unknown further than :data:`MAX_MOTION` by its prediction (a radian for an
+      angle, see :func:`_yardsticks`): the test of :func:`off_branch`, a correction small against the
+      step, is then a test against a small step, never against the whole interval;
+    - every closure keeps its assembly sense (:func:`orientation`) from one step to the next: a
+      step across which one changes is refused, and a walk that cannot go on without changing one
+      stops at the dead point (``Stuck.reason == "dead point"``).
     """
     dX, dq = Xb - Xa, qb - qa
-    s, step, tangent = 0.0, 1.0, None
-    # invariant: lin, when not None, is the linearization at (Xa + s dX, U, qa + s dq)
+    s, step, tangent, cap = 0.0, 1.0, None, 1.0
+    sense, flipped, ref = None, False, None
+    # invariant: lin, when not None, is the linearization at (Xa + s dX, U, qa + s dq); sense its
+    # orientation, the one every accepted step keeps
     for _ in range(MAX_STEPS):
         if s >= 1.0:
             return U, res, lin
-        trial = min(1.0, s + step)
         if tangent is None:  # once per position reached, not per attempted step
             if lin is None:
                 lin = linearize(c, Xa + s * dX, U, qa + s * dq)
+            if sense is None:
+                sense = orientation(c, lin.B)
             try:
                 tangent = -np.linalg.solve(lin.B, lin.A @ dX + lin.Hq @ dq) if U.size else U
             except np.linalg.LinAlgError:
                 tangent = np.full_like(U, np.nan)
+            if ref is None:
+                ref = _yardsticks(c, U, tangent)
+            motion = _motion(tangent, ref) if np.all(np.isfinite(tangent)) else 0.0
+            cap = MAX_MOTION / motion if motion > 0 else 1.0
+            step = min(step, cap)
+        trial = min(1.0, s + step)
         ok = bool(np.all(np.isfinite(tangent)))
+        flip = False
         if ok:
             U_pred = U + tangent * (trial - s)
             try:
@@ -241,10 +317,17 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
                 ok = False
             else:
                 ok = not off_branch(c, U_new[:, None], U_pred[:, None], U)[0]
+                if ok:
+                    new_sense = orientation(c, lin_new.B)
+                    flip = bool(np.any((new_sense != sense) & (sense != 0) & (new_sense != 0)))
+                    ok = not flip
         if ok:
             U, res, s, tangent, lin = U_new, res_new, trial, None, lin_new
+            sense = np.where(sense == 0, new_sense, sense)
             step *= 2.0
+            flipped = False
             continue
+        flipped = flip or flipped
         step /= 2.0
         if step < MIN_STEP:
             break
@@ -252,7 +335,7 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
         return U, res, lin
     X, q = Xa + s * dX, qa + s * dq
     cond, null = condition(lin if lin is not None else linearize(c, X, U, q))
-    raise Stuck(s, U, X, q, cond, null_unknowns(c, null))
+    raise Stuck(s, U, X, q, cond, null_unknowns(c, null), reason="dead point" if flipped else "")
 
 
 def off_branch(c, U, U_pred, U_ref) -> np.ndarray:
