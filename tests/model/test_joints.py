@@ -20,7 +20,9 @@ from mechtol.model.iso2768 import iso2768
 from mechtol.model.problem import problem_text
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "data"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pyslvs_examples import EXAMPLES  # noqa: E402
+from reference_kinematics import circle_intersection, rigid_point  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -88,22 +90,6 @@ def test_problems_jansen_runs_through_analyze_and_sweep(problems, capsys):
     assert max(band["max_normal_error"]) > 0.5
 
 
-def _circle(c1, r1, c2, r2, near):
-    """The intersection of two circles nearest ``near``."""
-    d = np.linalg.norm(c2 - c1)
-    a = (r1**2 - r2**2 + d**2) / (2 * d)
-    h = math.sqrt(r1**2 - a**2)
-    e = (c2 - c1) / d
-    n = np.array([-e[1], e[0]])
-    return min((c1 + a * e + s * h * n for s in (1, -1)), key=lambda p: np.linalg.norm(p - near))
-
-
-def _rigid(p, q, drawn_p, drawn_q, drawn_r):
-    """Where a third point of a rigid link goes when two of its points go from drawn_p, drawn_q to p, q."""
-    u0, u = drawn_q - drawn_p, q - p
-    angle = math.atan2(u[1], u[0]) - math.atan2(u0[1], u0[0])
-    c, s = math.cos(angle), math.sin(angle)
-    return p + np.array([[c, -s], [s, c]]) @ (drawn_r - drawn_p)
 
 
 def test_a_watt_six_bar_against_circle_intersections():
@@ -121,10 +107,10 @@ def test_a_watt_six_bar_against_circle_intersections():
     for k, v in enumerate(values):
         t = math.radians(v)
         j1 = P["J0"] + crank * np.array([math.cos(t), math.sin(t)])
-        j3 = _circle(j1, np.linalg.norm(P["J3"] - P["J1"]), P["J6"], np.linalg.norm(P["J3"] - P["J6"]), near["J3"])
-        j2 = _rigid(j1, j3, P["J1"], P["J3"], P["J2"])
-        j5 = _rigid(P["J6"], j3, P["J6"], P["J3"], P["J5"])
-        j4 = _circle(j2, np.linalg.norm(P["J4"] - P["J2"]), j5, np.linalg.norm(P["J4"] - P["J5"]), near["J4"])
+        j3 = circle_intersection(j1, np.linalg.norm(P["J3"] - P["J1"]), P["J6"], np.linalg.norm(P["J3"] - P["J6"]), near["J3"])
+        j2 = rigid_point(j1, j3, P["J1"], P["J3"], P["J2"])
+        j5 = rigid_point(P["J6"], j3, P["J6"], P["J3"], P["J5"])
+        j4 = circle_intersection(j2, np.linalg.norm(P["J4"] - P["J2"]), j5, np.linalg.norm(P["J4"] - P["J5"]), near["J4"])
         near.update(J3=j3, J4=j4)
         s = cycle.solution(k).outputs
         for name, p in (("J3", j3), ("J2", j2), ("J5", j5), ("J4", j4)):
@@ -205,7 +191,7 @@ def test_a_singular_drawing_is_refused():
     # a four-bar drawn at a toggle (coupler and rocker in line): mobility 1, but dh/dU is singular there
     joints = ('O = { at = [0, 0], links = ["ground", "a"] }\nA = { at = [0, 1], links = ["a", "b"] }\n'
               'B = { at = [2, 1], links = ["b", "c"] }\nC = { at = [4, 1], links = ["c", "ground"] }')
-    with pytest.raises(ProblemError, match=r"dh/dU has rank 2 of 3 at the drawn configuration.*phi_b, phi_c"):
+    with pytest.raises(ProblemError, match=r"singular at the drawn configuration: dh/dU has rank 2 of 3.*phi_b, phi_c"):
         _loads(joints, inputs='theta = { drives = ["O", "A"] }')
 
 

@@ -18,9 +18,12 @@ a slider is its travel.
 
 PMKS (https://github.com/DesignEngrLab/PMKS, ``Examples/*.txt``): one joint a line (or separated by
 ``|``), ``link1,link2,...,TYPE,x,y[,angle][,flags]``; the type the last token of R, P, RP (G, a gear,
-is refused); the angle the slide direction in degrees; the driver the joint whose fourth flag is
-``t`` or ``+``, else the first R or P joint on two links, driving its second link; a ``key=value``
-line (``mech=``, ``name=`` ...) is read for ``mech`` and ``name``.
+is refused); the angle the slide direction in degrees (as PMKS' editor takes it); the slide line of
+a P or RP joint in its first listed link, the pin in the second; the driver the first joint whose
+fourth flag is ``t`` or ``+`` (PMKS' ``tfft`` and its older ``---+``), else the first R or P joint
+on two links; of the driver's links the ground is the base and the other link is driven, in
+whichever order the line lists them (:func:`pmks_input`); a ``key=value`` line (``mech=``,
+``name=`` ...) is read for ``mech`` and ``name``.
 
 Examples
 --------
@@ -39,7 +42,7 @@ from dataclasses import dataclass
 
 from ..errors import ProblemError
 
-__all__ = ["Entry", "parse_pyslvs", "parse_pmks", "problem_tables"]
+__all__ = ["Entry", "parse_pyslvs", "parse_pmks", "pmks_input", "problem_tables"]
 
 _GROUND_NAMES = ("0", "gnd", "grnd", "grond", "gound", "groud", "ground")
 
@@ -78,27 +81,32 @@ def parse_pyslvs(expression: str) -> list[Entry]:
         tokens.append((kind, m.group(kind)))
         pos = m.end()
     k = 0
+    end = ("end", "the end")
+
+    def peek():
+        return tokens[k] if k < len(tokens) else end
 
     def expect(kind, value=None):
         nonlocal k
-        if k >= len(tokens) or tokens[k][0] != kind or (value is not None and tokens[k][1] != value):
-            got = tokens[k][1] if k < len(tokens) else "the end"
-            raise ProblemError(f"not a Pyslvs expression: expected {value or kind} , got {got!r}")
+        got = peek()
+        if got[0] != kind or (value is not None and got[1] != value):
+            raise ProblemError(f"not a Pyslvs expression: expected {value or kind}, got "
+                               f"{got[1] if got is end else repr(got[1])} (after {len(entries)} whole joints)")
         k += 1
-        return tokens[k - 1][1]
+        return got[1]
 
     def number():
         return float(expect("number"))
 
-    expect("open", "M[")
     entries = []
-    while k < len(tokens) and tokens[k] != ("close", "]"):
+    expect("open", "M[")
+    while peek() != ("close", "]"):
         expect("open", "J[")
         kind = expect("name")
         if kind not in ("R", "P", "RP"):
             raise ProblemError(f"joint {len(entries)}: type {kind!r} is not R, P or RP")
         angle, at, links = None, None, None
-        while tokens[k] == ("comma", ","):
+        while peek() == ("comma", ","):
             k += 1
             head = expect("open")
             if head == "A[":
@@ -107,7 +115,9 @@ def parse_pyslvs(expression: str) -> list[Entry]:
             elif head == "color[":
                 depth = 1
                 while depth:
-                    t = tokens[k]
+                    t = peek()
+                    if t is end:
+                        expect("close")           # the end inside color[...]: says so
                     depth += t[0] == "open"
                     depth -= t[0] == "close"
                     k += 1
@@ -118,10 +128,10 @@ def parse_pyslvs(expression: str) -> list[Entry]:
                 expect("close")
             elif head == "L[":
                 links = []
-                while tokens[k][0] == "name" or tokens[k][0] == "number":
-                    links.append(tokens[k][1])
+                while peek()[0] in ("name", "number"):
+                    links.append(peek()[1])
                     k += 1
-                    if tokens[k] == ("comma", ","):
+                    if peek() == ("comma", ","):
                         k += 1
                 expect("close")
             else:
@@ -132,7 +142,7 @@ def parse_pyslvs(expression: str) -> list[Entry]:
         if kind != "R" and angle is None:
             raise ProblemError(f"joint {len(entries)}: a {kind} joint needs A[angle], its slide direction")
         entries.append(Entry(kind, at, tuple(links), angle))
-        if k < len(tokens) and tokens[k] == ("comma", ","):
+        if peek() == ("comma", ","):
             k += 1
     expect("close")
     if k != len(tokens):
@@ -196,9 +206,43 @@ def parse_pmks(text: str) -> tuple[list[Entry], int | None, str | None]:
     return entries, driver, name
 
 
+def pmks_input(entries: Sequence[Entry], driver: int) -> tuple[list[Entry], tuple[int, int]]:
+    """PMKS' driver as its own reader takes it (``RearrangeLinkAndJointLists`` in
+    PlanarMechanismSimulator.Main.cs): of the driver joint's two links the ground is the base and the
+    other the driven link, in whichever order the line lists them (a P driver's slide line is then in
+    the ground, as PMKS swaps its links so); an R driver turns the driven link, its angle that of the
+    vector from the driver to the next joint fixed in the driven link; a P driver pushes the driven
+    link along its slide line. Returns the entries (the driver's links in that order) and the input
+    pair (base, driven joint; a slider's travel: (driver, driver)). An RP driver (two degrees of
+    freedom), a driver on one link, and one between two moving links are refused."""
+    e = entries[driver]
+    where = f"PMKS's driver, joint {driver} ({', '.join(e.links)}, {e.kind})"
+    if e.kind == "RP":
+        raise ProblemError(f"{where}: an RP joint has two degrees of freedom and cannot be an input")
+    if len(e.links) != 2:
+        raise ProblemError(f"{where}: a driver joins two links, the ground and the link it drives")
+    if "ground" not in e.links:
+        raise ProblemError(f"{where}: a driver between two moving links; mechtol drives a link against the "
+                           "ground (give the input pair with --input)")
+    driven = e.links[1] if e.links[0] == "ground" else e.links[0]
+    entries = list(entries)
+    entries[driver] = Entry(e.kind, e.at, ("ground", driven), e.angle)
+    if e.kind == "P":
+        return entries, (driver, driver)
+
+    def fixed(k, o):       # a joint fixed in the driven link: R, or the pin of a slider (its second link)
+        return k != driver and driven in o.links and (o.kind == "R" or o.links[1:2] == (driven,))
+    joints = [k for k, o in enumerate(entries) if fixed(k, o) and len(o.links) >= 2]
+    points = [k for k, o in enumerate(entries) if fixed(k, o) and len(o.links) == 1]
+    if not joints + points:
+        raise ProblemError(f"{where}: it drives {driven}, which has no other joint to give its angle")
+    return entries, (driver, (joints + points)[0])
+
+
 def problem_tables(entries: Sequence[Entry], inputs: Sequence[tuple[int, int]], *, name: str,
                    unit: str = "mm", tolerance: float | str | None = None, source: str = "") -> dict:
-    """The problem (a joints description, format v1 extended) of imported entries and input pairs."""
+    """The problem (a joints description, format v1 extended) of imported entries and input pairs
+    (base, driven), 0-based joint indices: ``input1, input2, ...`` in their order."""
     if not inputs:
         raise ProblemError("no input: give the driven pair (--input BASE,DRIVEN)")
     joints = {}
@@ -213,17 +257,18 @@ def problem_tables(entries: Sequence[Entry], inputs: Sequence[tuple[int, int]], 
     if tolerance is not None:
         tables["problem"]["tolerance"] = tolerance
     for n, (base, driven) in enumerate(inputs, start=1):
+        pair = f"the input pair {base},{driven}"
         for i in (base, driven):
             if not 0 <= i < len(entries):
-                raise ProblemError(f"--input {base},{driven}: joint {i} does not exist (0 to {len(entries) - 1})")
+                raise ProblemError(f"{pair}: joint {i} does not exist (0 to {len(entries) - 1})")
         if base == driven:
             if entries[base].kind not in ("P", "RP"):
-                raise ProblemError(f"--input {base},{base}: joint {base} is not a slider (P or RP)")
+                raise ProblemError(f"{pair}: joint {base} is not a slider (P or RP), so it has no travel to drive")
             tables["inputs"][f"input{n}"] = {"drives": f"J{base}"}
             continue
         a, b = entries[base], entries[driven]
         if not set(a.links) & set(b.links) - {"ground"}:
-            raise ProblemError(f"--input {base},{driven}: J{base} and J{driven} are not on one moving link")
+            raise ProblemError(f"{pair}: J{base} and J{driven} are not on one moving link")
         drawn = math.degrees(math.atan2(b.at[1] - a.at[1], b.at[0] - a.at[0]))
         tables["inputs"][f"input{n}"] = {"drives": [f"J{base}", f"J{driven}"], "value": round(drawn, 10),
                                          "unit": "deg", "sweep": [round(drawn, 10), round(drawn, 10) + 360.0, 73]}

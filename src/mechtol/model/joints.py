@@ -206,7 +206,8 @@ def derivation(data: Mapping, *, unit: str | None = None) -> Derivation:
         word = "under-driven" if len(drivers) < mobility else "over-driven"
         raise ProblemError(f"{word}: mobility {mobility} (3 ({n} - 1) - 2 x {j1} - {j2}, Gruebler-Kutzbach) "
                            f"with {len(drivers)} driver{'s' * (len(drivers) != 1)} in [inputs] (drives = ...): "
-                           f"declare {mobility} inputs that drive it", table="inputs")
+                           f"declare {mobility} input{'s' * (mobility != 1)} that drive{'s' * (mobility == 1)} it",
+                           table="inputs")
     tables, dims, notes = _tables(data, joints, links, loops, drivers, unit)
     point = _point(problem.get("point"), joints)
     return Derivation(tables, loops, mobility, tuple(drivers), tuple(dims), joints, point, notes)
@@ -243,15 +244,20 @@ def _frames(links, joints, links_table):
         spec = links_table.get(link.name, {}) or {}
         with located("links", link.name):
             base = spec.get("base")
-            proper = [n for n in link.joints if joints[n].kind in ("R", "RP") or (
-                joints[n].kind == "P" and joints[n].links[1] == link.name)]
+            # the base: two joints fixed in the link; never a slot's point (a P or RP joint whose first
+            # link this is), which moves along it: outputs measured from it would move too
+            proper = [n for n in link.joints if joints[n].kind == "R" or (
+                joints[n].kind in ("P", "RP") and joints[n].links[0] != link.name)]
             if base is not None:
                 if isinstance(base, str) or not isinstance(base, Sequence) or len(base) != 2 \
                         or any(b not in link.joints for b in base) or base[0] == base[1]:
                     raise ProblemError(f"base = [two of its joints: {', '.join(link.joints)}]")
+                slot = [b for b in base if joints[b].kind in ("P", "RP") and joints[b].links[0] == link.name]
+                if slot:
+                    raise ProblemError(f"base = [{', '.join(base)}]: {slot[0]} is a slot of {link.name}, whose point "
+                                       "moves along it; the base is two joints fixed in the link")
                 link.base = (base[0], base[1])
             else:
-                # the base: two joints fixed in the link (not its slots, whose point moves along them)
                 candidates = proper or link.joints
                 link.base = (candidates[0], candidates[1]) if len(candidates) >= 2 else (candidates[0], None)
             scheme = spec.get("scheme", "cartesian")
@@ -583,6 +589,6 @@ def check(model) -> None:
     if rank < B.shape[1]:
         null = np.abs(vt[-1])
         involved = [n for n, v in zip(c.unknown_names, null) if v >= 0.3 * null.max()]
-        raise ProblemError(f"dh/dU has rank {rank} of {B.shape[1]} at the drawn configuration: the geometry is "
-                           "over-constrained, or a structure sits beside a chain that moves freely "
+        raise ProblemError(f"singular at the drawn configuration: dh/dU has rank {rank} of {B.shape[1]}, so the "
+                           "geometry is over-constrained, or a structure sits beside a chain that moves freely "
                            f"(the unknowns that move without resistance: {', '.join(involved)})", table="joints")
