@@ -21,6 +21,7 @@ from .analysis.comparison import Comparison, compare
 from .analysis.cycle import CycleReliability, cycle_reliability
 from .analysis.dlm import Sensitivity, sensitivity, sensitivity_along
 from .analysis.ellipse import Ellipse
+from .analysis.lockup import Lockup, lockup
 from .analysis.moments import SecondOrder, second_order
 from .analysis.montecarlo import MonteCarlo, monte_carlo
 from .analysis.form import DesignPoints, MostProbablePoint, design_points, form
@@ -36,14 +37,14 @@ from .solver.assembly import Solution, Sweep, solve, sweep
 __all__ = [
     # describe and solve
     "Model", "load", "loads", "solve", "sweep", "Solution", "Sweep",
-    # analyses: each takes a Solution (error_band, cycle_reliability: a Sweep)
+    # analyses: each takes a Solution (error_band, cycle_reliability, lockup: a Sweep)
     "sensitivity", "sensitivity_along", "vertices", "optimize", "monte_carlo", "second_order",
     "probability_below", "form", "design_points", "importance_sampling", "rejects", "compare", "error_band", "check_band",
-    "cycle_reliability", "allocate", "verify",
+    "cycle_reliability", "lockup", "allocate", "verify",
     # their results
     "Sensitivity", "Ellipse", "Vertices", "Optimum", "MonteCarlo", "SecondOrder", "Exceedance",
     "MostProbablePoint", "DesignPoints", "Rejects", "Comparison", "Band", "BandCheck", "CycleReliability",
-    "Allocation",
+    "Lockup", "Allocation",
     # errors
     "MechtolError", "ProblemError", "ArgumentError", "AllocationError", "SolveError", "ConvergenceError",
     "AssemblyError", "SingularError", "__version__",

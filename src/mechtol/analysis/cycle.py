@@ -73,9 +73,10 @@ from ..solver.sampling import seed_sequence
 from ..tables import html_table
 from .dlm import sensitivity_along
 from .ellipse import path_normal
-from .montecarlo import BLOCK, STACK, sample
+from .montecarlo import BLOCK, STACK, sample, solve_grid
 
 __all__ = ["CycleReliability", "cycle_reliability", "Process", "process", "outside", "crossing_rate", "levels_of",
+           "along", "FLOOR",
            "DIRECTIONS", "DISAGREE"]
 
 #: directions the first-order answer draws by default (its standard error is in the result)
@@ -87,6 +88,9 @@ REFINE_SAFETY = 2.0
 REFINE_LEVELS = 10
 #: two methods disagree beyond their statistical error at this many combined standard errors
 DISAGREE = 3.0
+#: a first-order probability below this is reported as below it, not as digits: there the
+#: directional simulation's sampling error and the normal tails' round-off are all its digits say
+FLOOR = 1e-12
 #: a variance below this is zero (the floor keeps the crossing rates finite where nothing varies)
 _TINY = 1e-300
 
@@ -113,6 +117,9 @@ class Process:
     deviation: bool                # x is a deviation from the nominal (else the output itself)
     components: tuple              # the outputs x is made of (a point's two, or one)
     normal: np.ndarray | None      # (T, 2) a point's unit path normal
+    #: how ds and dmean were had: in the graph (exact), or by central differences along the fine grid
+    #: (a rate output: its own rate would be a third time derivative)
+    rates_by: str = "exact (in the graph)"
 
     @property
     def moments(self):
@@ -169,7 +176,8 @@ class CycleReliability:
         The first-order cycle probability, by directional simulation over the varying
         parameters' normal model (exact for the linear model on the fine grid).
     normal_standard_error : float
-        Its sampling error.
+        Its sampling error. Where the simulation falls outside [pointwise_max, upcrossing_bound] by
+        it, ``normal`` is clipped into them, and the simulation's own value is ``normal_unclipped``.
     directions : int
         The directions that simulation drew.
     upcrossing : float
@@ -210,6 +218,8 @@ class CycleReliability:
         At each sweep position, the share that has left the band by then (on the grid).
     notes : tuple of str, default ()
         Where two methods disagree beyond their stated approximation.
+    normal_unclipped : float, optional
+        The first-order simulation's own value where ``normal`` is it clipped (None: not clipped).
 
     Attributes
     ----------
@@ -271,6 +281,12 @@ class CycleReliability:
     monte_carlo_pointwise: np.ndarray | None = field(default=None, repr=False)
     monte_carlo_first_passage: np.ndarray | None = field(default=None, repr=False)
     notes: tuple = ()
+    #: the directional simulation's own value where it fell outside [pointwise_max, upcrossing_bound]
+    #: by its sampling error and ``normal`` is it clipped into them (None: not clipped)
+    normal_unclipped: float | None = None
+    #: samples the refinement found unable to assemble between grid positions: {sample: (status, position)}
+    #: (what :meth:`mechtol.analysis.lockup.Lockup.including` takes)
+    locked_between: dict | None = field(default=None, repr=False)
 
     METHODS: ClassVar[dict] = {
         "monte_carlo": "exact on the grid, through the nonlinear equations, refined between grid positions; "
@@ -339,20 +355,23 @@ def _closed(model, sw) -> bool:
     return bool(abs(abs(sw.values[-1] - sw.values[0]) * scale - 2 * math.pi) < 1e-9)
 
 
+def along(values, a, closed: bool) -> np.ndarray:
+    """d a / d values down axis 0 by central differences: second order inside and, on an open sweep,
+    one-sided second order at its ends; a closed cycle's ends wrap round (its last row is its first)."""
+    if not closed:
+        return np.gradient(a, values, axis=0, edge_order=2)
+    period = values[-1] - values[0]
+    t = np.concatenate([[values[-2] - period], values[:-1], [values[-1]]])     # values[-1]: values[0] + period
+    body = a[:-1]
+    padded = np.concatenate([body[-1:], body, body[:1]], axis=0)
+    d = np.gradient(padded, t, axis=0)[1:-1]
+    return np.concatenate([d, d[:1]], axis=0)
+
+
 def _fine(values) -> np.ndarray:
     fine = np.empty(2 * len(values) - 1)
     fine[0::2], fine[1::2] = values, 0.5 * (values[:-1] + values[1:])
     return fine
-
-
-def _held(sw) -> tuple[dict, dict]:
-    """The other inputs' values and the parameters a sweep was solved with (declared units), to
-    solve the same positions again."""
-    c = sw.model.compiled
-    at = {n: float(sw.q[0][k] / c.q_scale[k]) for k, n in enumerate(c.input_names) if n != sw.input}
-    params = {n: float(sw.X[k] / c.x_scale[k]) for k, n in enumerate(c.parameter_names)
-              if sw.X[k] != c.nominal[k]}
-    return at, params
 
 
 def _rate_unit(unit, order):
@@ -396,10 +415,20 @@ def process(positions: Sweep | Model, name: str | None = None, *, limit: float |
     lower, upper, deviation = _limits(model, name, limit)
     sw = sweep_of(positions, input, values, at=at)
     point = len(components) == 2
-    rates, rate_names = _with_rates(model, sw.input, owner, 2 if point else 1)
-    held, params = _held(sw)
+    held, params = sw.held()
     fine = _fine(sw.values)
-    swr = sweep(rates, sw.input, fine, at=held, parameters=params)
+    closed = _closed(model, sw)
+    c0 = model.compiled
+    along_grid = max(c0.output_rate_orders[c0.index("outputs", n)] for n in components) > 0
+    if along_grid:
+        # a rate (a velocity, an acceleration) at the inputs' own speeds: its rate along the cycle
+        # would be a third time derivative, or the input's speed would have to change (what the graph
+        # route does); so d/d(input) by central differences along the fine grid, second order
+        swr = sweep(model, sw.input, fine, at=held, parameters=params)
+        rates, rate_names = model, ()
+    else:
+        rates, rate_names = _with_rates(model, sw.input, owner, 2 if point else 1)
+        swr = sweep(rates, sw.input, fine, at=held, parameters=params)
     sens = sensitivity_along(swr)
     c = rates.compiled
 
@@ -410,9 +439,12 @@ def process(positions: Sweep | Model, name: str | None = None, *, limit: float |
         return (np.stack([swr.output(n) for n in names], axis=1), np.array([s.S[idx] for s in sens]))
 
     y, S = rows(owner)
-    dy, dS = rows(rate_names[0])
+    if along_grid:
+        dy, dS = along(fine, y, closed), along(fine, S, closed)
+    else:
+        dy, dS = rows(rate_names[0])
     if point:
-        ddy, _ = rows(rate_names[1])
+        ddy = along(fine, dy, closed) if along_grid else rows(rate_names[1])[0]
         speed = np.linalg.norm(dy, axis=1)
         if not np.all(speed > 1e-8 * speed.max()):
             stops = fine[~(speed > 1e-8 * speed.max())]
@@ -432,7 +464,8 @@ def process(positions: Sweep | Model, name: str | None = None, *, limit: float |
         s, ds = S[:, 0], dS[:, 0]
         mean, dmean = (np.zeros(len(fine)), np.zeros(len(fine))) if deviation else (y[:, 0], dy[:, 0])
     return Process(name, sw.input, fine, s, ds, mean, dmean, lower, upper, sens[0].parameter_covariance,
-                   _closed(model, sw), tuple(c.parameter_names), deviation, components, n)
+                   closed, tuple(c.parameter_names), deviation, components, n,
+                   "central differences along the fine grid" if along_grid else "exact (in the graph)")
 
 
 def outside(mean, sigma, lower, upper, ndtr=special.ndtr):
@@ -512,7 +545,7 @@ def _first_order(proc: Process, directions: int, seed) -> tuple[float, float]:
 def cycle_reliability(positions: Sweep | Model, name: str | None = None, *, limit: float | None = None,
                       samples: int = 0, seed: int | tuple = 0, directions: int = DIRECTIONS,
                       input: str | None = None, values: Sequence[float] | None = None, at=None,
-                      progress: Callable[[int, int, int], None] | None = None) -> CycleReliability:
+                      progress: Callable[[int, int, int], None] | None = None, lockup=None) -> CycleReliability:
     """The share of mechanisms whose ``name`` leaves its band somewhere along the sweep (module docstring).
 
     A first-passage probability: the fraction of the mechanisms built whose quantity, somewhere
@@ -550,6 +583,10 @@ def cycle_reliability(positions: Sweep | Model, name: str | None = None, *, limi
         With a Model only: the other inputs' values (declared units).
     progress : callable, optional
         ``progress(done, total, failed)`` over the Monte Carlo's sample-positions.
+    lockup : Lockup, optional
+        The lock-up pass over the same samples (:func:`mechtol.lockup` with ``samples`` and ``seed``):
+        every sample it found locking is a reject of its kind here too, so that the two count the
+        same builds (the ones this refinement finds between positions are in ``locked_between``).
 
     Returns
     -------
@@ -619,12 +656,24 @@ def cycle_reliability(positions: Sweep | Model, name: str | None = None, *, limi
     sigma, pointwise, rate, upcrossing, bound = _rice(proc)
     worst = int(np.argmax(pointwise))
     normal, normal_se = _first_order(proc, directions, (*_entropy(seed), 1))
+    unclipped = None
+    # the first-order answer lies between the worst single position's probability (always) and the
+    # upper bound (where the grid resolves the crossing rate); the simulation can fall outside by its
+    # sampling error, and then is shown clipped, with its own value kept and noted
+    top = bound if _resolved(proc.values, rate, float(pointwise[worst]), bound) else 1.0
+    clipped = min(max(normal, float(pointwise[worst])), max(top, float(pointwise[worst])))
+    if clipped != normal:
+        unclipped, normal = normal, clipped
     result = CycleReliability(proc.name, proc.input, proc.values, proc.lower, proc.upper, proc.deviation,
                               proc.closed, pointwise, proc.mean, sigma, rate, normal, normal_se, directions, upcrossing,
                               bound,
-                              float(pointwise[worst]), float(proc.values[worst]))
+                              float(pointwise[worst]), float(proc.values[worst]), normal_unclipped=unclipped)
+    if lockup is not None and (lockup.samples != samples or lockup.seed != seed or lockup.input != sw.input):
+        raise ArgumentError(f"lockup= is a pass over {lockup.samples} samples (seed {lockup.seed}) of {lockup.input}: "
+                            f"this takes {samples} samples (seed {seed}) of {sw.input}")
     if samples:
-        result = replace(result, samples=samples, seed=seed, **_monte_carlo(sw, proc, samples, seed, progress))
+        result = replace(result, samples=samples, seed=seed,
+                         **_monte_carlo(sw, proc, samples, seed, progress, None if lockup is None else lockup.kind))
     return replace(result, notes=_notes(result))
 
 
@@ -678,6 +727,10 @@ def _notes(r: CycleReliability) -> tuple:
                      "changes with every other position left out, or the bound falls below the worst position's "
                      "probability): "
                      "the upcrossing approximation and its bound are not to be trusted here; sweep more positions")
+    if r.normal_unclipped is not None and r.pointwise_max >= FLOOR:
+        notes.append(f"the first-order simulation gave {r.normal_unclipped:.4g} +- {r.normal_standard_error:.2g}, outside "
+                     f"its own bounds [{r.pointwise_max:.4g}, {r.upcrossing_bound:.4g}] by its sampling error: "
+                     f"shown clipped to {r.normal:.4g}")
     if r.monte_carlo is not None:
         se_mc = math.sqrt(max(r.monte_carlo * (1 - r.monte_carlo), 1.0 / r.samples) / r.samples)
         se = math.hypot(se_mc, r.normal_standard_error)
@@ -695,12 +748,12 @@ def _notes(r: CycleReliability) -> tuple:
             notes.append(f"{failed} of {r.samples} samples did not assemble somewhere in the cycle "
                          f"({', '.join(f'{k} {v}' for k, v in r.rejects.items() if k != 'limit' and v)}): "
                          "counted as rejects")
-    if rice and r.upcrossing < r.pointwise_max:
+    if rice and r.upcrossing < r.pointwise_max and r.pointwise_max >= FLOOR:
         notes.append(f"the upcrossing approximation ({r.upcrossing:.4g}) is below the worst single position's "
                      f"probability ({r.pointwise_max:.4g}), which the cycle probability can never be: the failing "
                      "samples stay outside over long stretches and cross seldom"
                      + (" (a closed cycle has no initial term)" if r.closed else ""))
-    elif rice and r.normal > 0 and abs(r.upcrossing / r.normal - 1) > 0.2:
+    elif rice and r.normal >= FLOOR and abs(r.upcrossing / r.normal - 1) > 0.2:
         notes.append(f"the upcrossing approximation is {r.upcrossing / r.normal:.2f} times the first-order answer"
                      + (": the crossings of the two limits come in pairs (a sample that crosses one crosses the "
                         "other)" if r.upcrossing > r.normal else ""))
@@ -715,8 +768,9 @@ def _margin(proc: Process, y, nominal_y, normal):
     return np.minimum(proc.upper - x, x - proc.lower)
 
 
-def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress) -> dict:
-    """Common samples solved at every position of the sweep, then between positions where needed."""
+def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress, locked=None) -> dict:
+    """Common samples solved at every position of the sweep, then between positions where needed;
+    ``locked``: the lock-up pass's first failure of each sample (0: none), rejects from the start."""
     model = sw.model
     c = model.compiled
     n = len(sw)
@@ -726,35 +780,27 @@ def _monte_carlo(sw: Sweep, proc: Process, samples: int, seed, progress) -> dict
     nominal = sw.y[:, comps] / c.y_scale[comps]
 
     X = sample(model, samples, seed)
-    kind = np.zeros(samples, dtype=np.int8)                  # the first failed solve's status (0: none)
+    kind = np.zeros(samples, dtype=np.int8) if locked is None else np.array(locked, dtype=np.int8)
+    # kind: the first failed solve's status (0: none)
     grid = np.empty((samples, n))
-    done, total, failed = 0, samples * n, 0
-    for b in range(0, samples, BLOCK):
-        cols = slice(b, min(b + BLOCK, samples))
-        for g in range(0, n, STACK):
-            checkpoint()
-            ks = range(g, min(g + STACK, n))
-            for k, res in zip(ks, solve_stacked(c, [(refs[k], X[:, cols]) for k in ks])):
-                y = res.y[comps] / c.y_scale[comps][:, None]
-                inside = _margin(proc, y, nominal[k], None if proc.normal is None else proc.normal[2 * k])
-                grid[cols, k] = np.where(res.status == OK, inside, -np.inf)
-                first = (kind[cols] == 0) & (res.status != OK)
-                kind[cols] = np.where(first, res.status, kind[cols])
-                done += res.status.size
-                failed += int(np.count_nonzero(res.status != OK))
-            if progress is not None:
-                progress(done, total, failed)
+    for cols, k, res in solve_grid(c, refs, X, progress):
+        y = res.y[comps] / c.y_scale[comps][:, None]
+        inside = _margin(proc, y, nominal[k], None if proc.normal is None else proc.normal[2 * k])
+        grid[cols, k] = np.where(res.status == OK, inside, -np.inf)
+        first = (kind[cols] == 0) & (res.status != OK)
+        kind[cols] = np.where(first, res.status, kind[cols])
     lowest = grid[:, :distinct].min(axis=1)
     lowest = np.minimum(lowest, grid.min(axis=1))
     out = (lowest < 0) | (kind != 0)
     # between grid positions: where a sample's local parabola lets its margin fall below 0
-    candidates, added = _refine(sw, proc, X, grid, out, kind, distinct)
+    between: dict = {}
+    candidates, added = _refine(sw, proc, X, grid, out, kind, distinct, between)
     rejects = {"limit": int(np.count_nonzero(out & (kind == 0)))}
     rejects.update({STATUS[s]: int(np.count_nonzero(kind == s)) for s in range(1, len(STATUS))})
     p, lo, hi = wilson(int(np.count_nonzero(out)), samples)
     below = np.minimum.accumulate(grid, axis=1) < 0
     return {"monte_carlo": p, "monte_carlo_ci": (lo, hi), "rejects": rejects,
-            "refinement": {"candidates": candidates, "added": added},
+            "refinement": {"candidates": candidates, "added": added}, "locked_between": between,
             "monte_carlo_pointwise": np.mean(grid < 0, axis=0),
             "monte_carlo_first_passage": np.mean(below, axis=0)}
 
@@ -769,7 +815,7 @@ def _dip(h_left, m_left, m, h_right, m_right):
     return np.where(np.isfinite(dip), dip, 0.0)
 
 
-def _refine(sw, proc, X, grid, out, kind, distinct) -> tuple[int, int]:
+def _refine(sw, proc, X, grid, out, kind, distinct, between) -> tuple[int, int]:
     """Solve the samples still inside between grid positions, where their margin may dip below 0.
 
     Each sample's smallest margin on the grid and its two neighbours define a parabola; where
@@ -777,8 +823,9 @@ def _refine(sw, proc, X, grid, out, kind, distinct) -> tuple[int, int]:
     margin, the sample is solved halfway to each neighbour (the sweep's midpoints first), the best of
     the three points taken with its new neighbours, and so on, halving the bracket up to
     :data:`REFINE_LEVELS` times: a peak between positions is found wherever a sample's error is
-    smooth, even exactly between two midpoints. ``out`` and ``kind`` are updated in place; returns
-    (samples refined, samples found outside by the refinement).
+    smooth, even exactly between two midpoints. ``out`` and ``kind`` are updated in place, and
+    ``between`` gains {sample: (status, position)} of each sample first found unable to assemble
+    here; returns (samples refined, samples found outside by the refinement).
     """
     model, c = sw.model, sw.model.compiled
     values = np.asarray(sw.values, dtype=float)
@@ -810,7 +857,7 @@ def _refine(sw, proc, X, grid, out, kind, distinct) -> tuple[int, int]:
         dip = np.where(np.isfinite(dip), dip, 0.0)
     active = np.flatnonzero(~out & (m <= REFINE_SAFETY * dip))
     refined, found = set(active.tolist()), 0
-    held, params = _held(sw)
+    held, params = sw.held()
     for _ in range(REFINE_LEVELS):
         if not active.size:
             break
@@ -840,6 +887,8 @@ def _refine(sw, proc, X, grid, out, kind, distinct) -> tuple[int, int]:
                 new[idx] = np.where(res.status == OK, inside, -np.inf)
                 first = (kind[owner[idx]] == 0) & (res.status != OK)
                 kind[owner[idx][first]] = res.status[first]
+                between.update({int(i): (int(st), float(points[j])) for i, st in
+                                zip(owner[idx][first], res.status[first])})
         m_new_left = np.full(samples, np.inf)
         m_new_right = np.full(samples, np.inf)
         m_new_left[owner[side == 0]] = new[side == 0]

@@ -39,13 +39,13 @@ from ..model.distributions import to_parameters, wilson
 from ..model.model import Model
 from ..solver import dask_backend
 from ..solver.assembly import Solution, Sweep, solution_of
-from ..solver.batch import Reference, solve_stacked
+from ..solver.batch import OK, Reference, solve_stacked
 from ..solver.sampling import check_design, seed_sequence, standard_normals
 from ..tables import html_table
 from .dlm import sensitivity
 from .ellipse import contour_yield
 
-__all__ = ["MonteCarlo", "monte_carlo", "monte_carlo_along", "sample", "BLOCK", "FAILURE_WARNING", "STACK"]
+__all__ = ["MonteCarlo", "monte_carlo", "monte_carlo_along", "sample", "BLOCK", "FAILURE_WARNING", "STACK", "solve_grid"]
 
 logger = logging.getLogger(__name__)
 
@@ -380,6 +380,25 @@ def monte_carlo_along(sweep: Sweep, positions: Sequence[int] | None = None, *, s
 
 #: Monte Carlo solves at most this many blocks (of positions, or of one position) in one batch
 STACK = 8
+
+
+def solve_grid(c, refs, X, progress=None):
+    """Every column of ``X`` at every one of ``refs`` (References of one compiled model ``c``), in blocks
+    of BLOCK samples by STACK positions: yields (cols, k, BatchResult) with cols the slice of X's columns
+    and k the position; ``progress(done, total, failed)`` after each stack (solves so far, all, failed)."""
+    samples, n = X.shape[1], len(refs)
+    done, total, failed = 0, samples * n, 0
+    for b in range(0, samples, BLOCK):
+        cols = slice(b, min(b + BLOCK, samples))
+        for g in range(0, n, STACK):
+            checkpoint()
+            ks = range(g, min(g + STACK, n))
+            for k, res in zip(ks, solve_stacked(c, [(refs[k], X[:, cols]) for k in ks])):
+                yield cols, k, res
+                done += res.status.size
+                failed += int(np.count_nonzero(res.status != OK))
+            if progress is not None:
+                progress(done, total, failed)
 
 
 def _run(refs, seeds, samples, levels, ellipse_outputs, keep_samples, retry, progress, backend, scheduler,

@@ -11,9 +11,10 @@ import numpy as np
 
 from ..analysis.bands import check_band, error_band
 from ..analysis.cycle import cycle_reliability
+from ..analysis.lockup import lockup
 from ..errors import ArgumentError
 from ..present.files import save_figure
-from ..present.records import band_record, cycle_record
+from ..present.records import band_record, cycle_record, lockup_record
 from ..present.sweeps import band_figure, band_text, cycle_figure, cycle_text
 from ._common import (add_tolerance_argument, add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
                       positive_int, progress_bar, seed)
@@ -25,7 +26,10 @@ def add_parser(sub):
         description="Solve every position of the input's sweep by continuation and print the point's "
                     "path and its n-sigma maximum normal (perpendicular) error by the DLM, or with "
                     "--output NAME a scalar output's n-sigma error (a speed, an acceleration); with "
-                    "--samples, check it by Monte Carlo at some positions. With --limit NAME=EPS, also the "
+                    "--samples, check it by Monte Carlo at some positions, and give the share of builds that "
+                    "lock (cannot assemble somewhere in the sweep: a Grashof limit crossed, a dead point "
+                    "inside the stroke), by Monte Carlo at every position and to first order from the "
+                    "closures' slack. With --limit NAME=EPS, also the "
                     "share of mechanisms whose NAME (a point's path-normal error, or a scalar output's "
                     "deviation) exceeds EPS anywhere in the cycle: by Monte Carlo through the nonlinear "
                     "equations (with --samples), to first order, by Rice's upcrossing rate and its bound, "
@@ -39,7 +43,8 @@ def add_parser(sub):
                    help="band a scalar output instead (a speed, an acceleration: its n-sigma error)")
     p.add_argument("--sigma", type=float, default=3.0, metavar="N", help="sigma level (default 3)")
     p.add_argument("--samples", type=positive_int, metavar="N",
-                   help="Monte Carlo samples per checked position (no check without it)")
+                   help="Monte Carlo samples per checked position, and the common samples of the lock-up share "
+                        "at every position (neither without it)")
     p.add_argument("--check-positions", type=positive_int, default=10, metavar="K",
                    help="how many evenly spread positions Monte Carlo checks (default 10)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
@@ -77,19 +82,24 @@ def run(args) -> int:
         outputs = out.components
     limits = [limit_argument(model, text) for text in args.limit]
     band = error_band(model, args.input, at=at, n=args.sigma, outputs=outputs)   # checks the point before sweeping
-    check = None
+    check = locked = None
     if args.samples:
         picks = np.linspace(0, len(band.values) - 1, min(args.check_positions, len(band.values)))
-        budget(args, band.sweep.solution(0), args.samples * len(np.unique(picks.round())))
+        budget(args, band.sweep.solution(0), args.samples * (len(np.unique(picks.round())) + len(band.values)))
         check = check_band(band, picks.round().astype(int), samples=args.samples, seed=args.seed,
                            backend=args.backend, scheduler=args.scheduler, progress=progress_bar(args),
                            sampling=args.sampling)
+        locked = lockup(band.sweep, samples=args.samples, seed=args.seed,
+                        progress=progress_bar(args, "Monte Carlo over the cycle (lock-up)"))
     cycles = {}
     for name, eps in limits:
         if args.samples:
             budget(args, band.sweep.solution(0), args.samples * len(band.values))
         cycles[name] = cycle_reliability(band.sweep, name, limit=eps, samples=args.samples or 0, seed=args.seed,
-                                         progress=progress_bar(args, f"Monte Carlo over the cycle ({name})"))
+                                         progress=progress_bar(args, f"Monte Carlo over the cycle ({name})"),
+                                         lockup=locked)
+        if locked is not None:      # builds the cycle's refinement found locking between positions
+            locked = locked.including(cycles[name].locked_between)
     if args.plot:
         written = [save_figure(band_figure(model, band, check), args.plot)]
         plot = Path(args.plot)
@@ -100,6 +110,8 @@ def run(args) -> int:
             for path in written:
                 print(f"wrote {path}", file=sys.stderr)
     record = band_record(band, check)
+    if locked is not None:
+        record["lockup"] = lockup_record(locked)
     if cycles:
         record["cycle"] = {name: cycle_record(r) for name, r in cycles.items()}
     return emit(args, model, record, _text)

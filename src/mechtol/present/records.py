@@ -11,11 +11,12 @@ import math
 
 import numpy as np
 
+from ..analysis.cycle import FLOOR
 from ..analysis.dlm import Sensitivity
 from ..analysis.precision import intervals, needed_for_fraction, needed_for_mean, needed_for_std
 from ..solver.assembly import Solution
 
-__all__ = ["solution_record", "sensitivity_record", "monte_carlo_record", "comparison_record", "ellipsoid_record",
+__all__ = ["lockup_record", "solution_record", "sensitivity_record", "monte_carlo_record", "comparison_record", "ellipsoid_record",
            "band_record", "cycle_record", "fits_record", "fit_record", "process_shares",
            "allocation_record", "spec_result_record", "baseline_record", "check_record",
            "rejects_record", "capability_record", "sobol_record", "design_record", "number"]
@@ -215,25 +216,50 @@ def band_record(band, check=None) -> dict:
     return record
 
 
+def lockup_record(r) -> dict:
+    """``mechtol sweep --samples N --json``'s ``"lockup"``: the share of builds that cannot run the whole
+    sweep (fractions), by Monte Carlo with its 95 % interval and to first order (None where the
+    mechanism is not a chain of dyads: the notes say why), and where most of them cannot assemble."""
+    return {
+        "monte_carlo": number(r.monte_carlo), "monte_carlo_ci": [number(v) for v in r.monte_carlo_ci],
+        "first_order": None if r.first_order is None else number(r.first_order),
+        "worst_position": None if r.worst_position is None else number(r.worst_position),
+        "notes": list(r.notes),
+        "samples": r.samples, "seed": r.seed, "locked": r.locked, "counts": dict(r.counts),
+        "slack": None if r.slack is None else number(r.slack),
+        "slack_position": None if r.slack_position is None else number(r.slack_position),
+        "slack_sigma": None if r.slack_sigma is None else number(r.slack_sigma),
+        "closure": r.closure, "positions": int(len(r.positions)), "refined_positions": r.refined,
+    }
+
+
 def cycle_record(r) -> dict:
     """``mechtol sweep --limit NAME=EPS --json``'s ``"cycle": {NAME: ...}``: the share of mechanisms that
     leave the band somewhere along the sweep (fractions), each method's, with what each one is, and the
     first-order and Monte Carlo shares along the sweep's positions."""
     k = np.arange(0, len(r.values), 2)
+    # the first-order probabilities: below FLOOR, null with "below": {method: FLOOR}, not round-off's digits
+    first = {key: getattr(r, key) for key in ("normal", "upcrossing", "upcrossing_bound", "pointwise_max")}
+    below = {key: FLOOR for key, p in first.items() if p < FLOOR}
+    first = {key: None if key in below else number(p) for key, p in first.items()}
     record = {
         "limit": number(r.limit) if r.limit is not None else None,
         "lsl": None if r.deviation else number(r.lower), "usl": None if r.deviation else number(r.upper),
         "input": r.input, "closed": r.closed,
         "monte_carlo": None if r.monte_carlo is None else number(r.monte_carlo),
         "monte_carlo_ci": None if r.monte_carlo_ci is None else [number(v) for v in r.monte_carlo_ci],
-        "normal": number(r.normal), "normal_standard_error": number(r.normal_standard_error),
-        "upcrossing": number(r.upcrossing), "upcrossing_bound": number(r.upcrossing_bound),
-        "pointwise_max": number(r.pointwise_max), "worst_position": number(r.worst_position),
+        "normal": first["normal"], "normal_standard_error": number(r.normal_standard_error),
+        "upcrossing": first["upcrossing"], "upcrossing_bound": first["upcrossing_bound"],
+        "pointwise_max": first["pointwise_max"], "worst_position": number(r.worst_position),
         "samples": r.samples, "seed": r.seed if r.samples else None, "directions": r.directions,
         "rejects": r.rejects, "refinement": r.refinement, "methods": dict(r.METHODS), "notes": list(r.notes),
         "along": {"values": [number(v) for v in r.values[k]], "pointwise": [number(v) for v in r.pointwise[k]],
                   "sigma": [number(v) for v in r.sigma[k]]},
     }
+    if below:
+        record["below"] = below
+    if r.normal_unclipped is not None:
+        record["normal_unclipped"] = number(r.normal_unclipped)
     if r.monte_carlo_pointwise is not None:
         record["along"]["monte_carlo_pointwise"] = [number(v) for v in r.monte_carlo_pointwise]
         record["along"]["monte_carlo_first_passage"] = [number(v) for v in r.monte_carlo_first_passage]

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.cycle import FLOOR
 from . import plots
 from .render import fmt, table, units
 
-__all__ = ["band_text", "band_figure", "cycle_text", "cycle_figure", "cycle_rows", "cycle_markdown", "METHOD_LABELS",
+__all__ = ["band_text", "lockup_line", "band_figure", "cycle_text", "cycle_figure", "cycle_rows", "cycle_markdown", "METHOD_LABELS",
            "METHOD_KINDS"]
 
 #: how each cycle method is named in a table
@@ -46,6 +47,8 @@ def band_text(model, record) -> str:
     if record.get("stopped"):
         lines.append(f"note: the point stops at {record['input']} = " + ", ".join(fmt(v) for v in record["stopped"])
                      + ": its path has no normal there, and the band is not given")
+    if "lockup" in record:
+        lines += ["", lockup_line(record["input"], record["lockup"], model.inputs[record["input"]].unit)]
     if "mc_check" in record:
         ch = record["mc_check"]
         rows = [[fmt(v), fmt(record["max_normal_error"][record["values"].index(v)], 5), fmt(m, 5), fmt(s, 2)]
@@ -53,6 +56,16 @@ def band_text(model, record) -> str:
         lines += ["", f"Monte Carlo check ({ch['samples']} samples per position)",
                   table([record["input"], "DLM", "Monte Carlo", "std error"], rows)]
     return "\n".join(lines)
+
+
+def lockup_line(input_name: str, lk: dict, unit: str | None = None) -> str:
+    """One line: the share of builds that cannot run the whole sweep (a ``lockup_record``)."""
+    lo, hi = lk["monte_carlo_ci"]
+    first = "n/a (not a chain of dyads)" if lk["first_order"] is None else f"{100 * lk['first_order']:.3g} %"
+    where = "" if lk["worst_position"] is None else (f"; most at {input_name} = {fmt(lk['worst_position'])}"
+                                                      + (f" {unit}" if unit else ""))
+    return (f"lock-up: {100 * lk['monte_carlo']:.3g} % of builds cannot run the whole sweep ({lk['locked']} of "
+            f"{lk['samples']} samples; 95 % interval {100 * lo:.3g}-{100 * hi:.3g} %), first order {first}{where}")
 
 
 def band_figure(model, band, check=None):
@@ -88,19 +101,21 @@ def cycle_text(model, record) -> str:
         lines += ["", "", f"leaving the band anywhere over {r['input']} ({where}): {name}, {band}"]
         rows = []
         for key, label in METHOD_LABELS.items():
-            p = r[key]
-            if p is None:
+            p, floor = r[key], r.get("below", {}).get(key)
+            if p is None and floor is None:
                 continue
             if key == "monte_carlo":
                 lo, hi = r["monte_carlo_ci"]
                 extra = f"95 % CI {fmt(lo, 4)} to {fmt(hi, 4)}, {r['samples']:,} samples"
             elif key == "normal":
-                extra = f"+- {fmt(r['normal_standard_error'], 2)} ({r['directions']:,} directions)"
+                extra = (f"+- {fmt(r['normal_standard_error'], 2)} " if floor is None else "") + \
+                    f"({r['directions']:,} directions)"
             elif key == "pointwise_max":
                 extra = f"at {r['input']} = {fmt(r['worst_position'])}"
             else:
                 extra = ""
-            rows.append([label, fmt(p, 5), _ppm(p), extra, METHOD_KINDS[key]])
+            shown = [fmt(p, 5), _ppm(p)] if floor is None else [f"< {floor:g}", f"< {1e6 * floor:g}"]
+            rows.append([label, *shown, extra, METHOD_KINDS[key]])
         lines.append(table(["method", "probability", "ppm", "", "what it is"], rows))
         if r["rejects"] is not None:
             lines.append("rejects by kind: " + ", ".join(f"{k} {v}" for k, v in r["rejects"].items())
@@ -146,7 +161,7 @@ def cycle_rows(result) -> list[list]:
             extra = f"at {result.input} = {result.worst_position:g}"
         else:
             extra = ""
-        rows.append([label, p, extra, result.METHODS[key]])
+        rows.append([label, f"< {FLOOR:g}" if key != "monte_carlo" and p < FLOOR else p, extra, result.METHODS[key]])
     return rows
 
 
