@@ -188,7 +188,7 @@ def second_order(solution: Solution | Model, at: Mapping[str, float] | None = No
     """
     ref = solution_of(solution, at, reference=reference)
     model, c = ref.model, ref.compiled
-    clearances.refuse(c, "the second-order moments")
+    clearances.refuse(c, "the second-order method")
     y, g, H = implicit_derivatives(ref)
     Sigma = c.parameter_covariance
     params = list(model.parameters.values())
