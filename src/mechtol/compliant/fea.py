@@ -45,6 +45,7 @@ True
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi
@@ -115,6 +116,13 @@ class Frame:
         self.loads: dict[str, dict[int, str]] = {}
         self._outputs: list[tuple[str, str, str, int, str | None]] = []
         self._built = False
+
+    def __getstate__(self):
+        """Pickled without the graph's symbols (CasADi's SX do not pickle): compiling the model where
+        it is unpickled (a Dask worker) builds them again."""
+        state = dict(self.__dict__)
+        state.pop("_geometry", None)
+        return state
 
     def point(self, name: str, x, y) -> None:
         """A keypoint at (x, y): expressions (strings) or numbers."""
@@ -198,9 +206,12 @@ class Frame:
             if k not in used:
                 raise ProblemError(f"point '{node[1]}' belongs to no line")
         for _, node, c in self._free_dofs(nodes):
-            self.model.unknown(self._dof_name(node, c), 0.0)
+            # displacements in the frame's length unit; a rotation in radians, left without a unit (an
+            # angle unit would have it wrapped into a turn, which a beam's rotation is not)
+            self.model.unknown(self._dof_name(node, c), 0.0, unit=self.model.length_unit if c < 2 else None)
         units = {name: unit for _, name, _, _, unit in self._outputs}
-        self.model.extend(lambda lookup: self._graph(lookup, nodes, elements), outputs=units)
+        # a partial of the bound method, not a lambda: the model pickles (a Dask worker rebuilds its graph)
+        self.model.extend(functools.partial(self._graph, nodes=nodes, elements=elements), outputs=units)
         self._built = True
         return self.model
 

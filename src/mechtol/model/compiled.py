@@ -203,6 +203,12 @@ class CompiledModel:
                                     np.array(spans, dtype=float) * self.q_scale) if inputs else np.zeros(0)
         angle = np.array([u.unit in _ANGLE_UNITS for u in unknowns], dtype=bool)
         u_ref = np.abs(np.array([u.guess for u in unknowns], dtype=float)) * self.u_scale[:len(unknowns)]
+        # an unknown guessed 0 (a displacement from an unloaded drawing) takes the largest parameter of
+        # its unit as its magnitude: the solution's terms may all vanish (the unloaded frame, its rates)
+        for k, u in enumerate(unknowns):
+            if u_ref[k] == 0 and u.unit is not None and u.unit not in _ANGLE_UNITS:
+                same = [abs(p.mean) * unit_scale(p.unit) for p in params if p.unit == u.unit]
+                u_ref[k] = max(same, default=0.0)
         self.u_reference = np.tile(np.where(angle, np.maximum(u_ref, 1.0), u_ref), 1 + self.rate_order)
 
     def _functions(self, B) -> None:
