@@ -134,8 +134,9 @@ def test_a_single_design_point_is_the_search_from_the_linear_estimate(problems):
     grad = s.S[k, c.varied] * s.sigma[c.varied]
     u0 = -0.1 / float(grad @ grad) * grad
     solver, n = _form_nlp(model, "P.y")
-    z = np.array(solver(x0=np.concatenate([u0, sol.U]), p=np.concatenate([sol.q, [limit * c.y_scale[k]]]),
-                        lbg=0, ubg=0)["x"], dtype=float).ravel()
+    # the NLP unscaled (every row and the limit's factor 1): FORM's scaled rows move no solution
+    unscaled = np.concatenate([sol.q, [limit * c.y_scale[k]], np.ones(sol.U.size), [1.0]])
+    z = np.array(solver(x0=np.concatenate([u0, sol.U]), p=unscaled, lbg=0, ubg=0)["x"], dtype=float).ravel()
     assert solver.stats()["return_status"] == "Solve_Succeeded"
     assert dp.points[0].u == pytest.approx(z[:n], abs=1e-8)
     assert dp.form == pytest.approx(stats.norm.sf(np.linalg.norm(z[:n])), rel=1e-9)

@@ -61,7 +61,7 @@ from ..errors import ArgumentError, MechtolError, SolveError
 from ..model.distributions import standard_map, to_parameters
 from ..solver.assembly import Solution, solution_of
 from ..solver.batch import solve_many
-from ..solver.newton import newton
+from ..solver.newton import linearize, newton
 from .dlm import sensitivity
 
 __all__ = ["MostProbablePoint", "DesignPoints", "form", "design_points", "series_probability", "union_probability",
@@ -231,15 +231,22 @@ class DesignPoints:
 
 
 def _form_nlp(model, output):
-    """min |u|^2 / 2 subject to h = 0 and y = limit (a parameter), built once per model and output."""
+    """min |u|^2 / 2 subject to h = 0 and y = limit (a parameter), built once per model and output.
+
+    The constraints are scaled, each row of h by the size of its terms at the reference and y - limit
+    by the output's standard deviation (parameters ``rows`` and ``spread``): rows of a beam frame's
+    stiffness (1e5) and of a linkage's closure (1) then weigh alike in IPOPT's constraint tolerance;
+    a positive factor on a row of h = 0 leaves the solution where it was."""
     def build():
         u, X, varied = standard_map(model)
         U = casadi.SX.sym("U", c.U.shape[0])
         q = casadi.SX.sym("q", c.q.shape[0])
         limit = casadi.SX.sym("limit")
+        rows = casadi.SX.sym("rows", c.U.shape[0])
+        spread = casadi.SX.sym("spread")
         y = c.output(X, U, q)[c.index("outputs", output)]
-        nlp = {"x": casadi.vertcat(u, U), "p": casadi.vertcat(q, limit), "f": 0.5 * casadi.dot(u, u),
-               "g": casadi.vertcat(c.residual(X, U, q), y - limit)}
+        nlp = {"x": casadi.vertcat(u, U), "p": casadi.vertcat(q, limit, rows, spread), "f": 0.5 * casadi.dot(u, u),
+               "g": casadi.vertcat(c.residual(X, U, q) / rows, (y - limit) / spread)}
         return casadi.nlpsol("form", "ipopt", nlp, solver_options.FORM), len(varied)
 
     c = model.compiled
@@ -546,6 +553,12 @@ def design_points(solution: Solution, output: str, limit: float, *, side: str | 
         # the DLM gives nothing: the axis rays below still look; the linear estimate is skipped
         logger.info("'%s' has no first-order slope at the reference: FORM starts from the axes", output)
     limit_internal = float(limit * c.y_scale[k])
+    # the constraints' scales (see _form_nlp): each equation's terms at the reference, and the output's
+    # first-order spread (internal units), never zero
+    size = linearize(c, ref.X, ref.U, ref.q).size.ravel()
+    rows = np.where(size > 0, size, 1.0)
+    spread = float(np.linalg.norm(grad)) * c.y_scale[k]
+    spread = spread if spread > 0 else max(abs(limit_internal - float(ref.y[k])), 1e-300)
     queue = [np.asarray(s, dtype=float).ravel() for s in starts]
     if np.linalg.norm(grad) > 0:
         queue.append((limit - y0) / float(grad @ grad) * grad)        # the linear (DLM) estimate
@@ -564,7 +577,7 @@ def design_points(solution: Solution, output: str, limit: float, *, side: str | 
         assembled = solve_many(ref, to_parameters(model, u0[:, None]))
         U0 = assembled.U[:, 0] if assembled.ok[0] else ref.U
         sol, status = solver_options.ipopt(solver, x0=np.concatenate([u0, U0]),
-                                           p=np.concatenate([ref.q, [limit_internal]]), lbg=0, ubg=0)
+                                           p=np.concatenate([ref.q, [limit_internal], rows, [spread]]), lbg=0, ubg=0)
         if status != "Solve_Succeeded":
             failed.append(status)
             continue
@@ -594,7 +607,9 @@ def design_points(solution: Solution, output: str, limit: float, *, side: str | 
     if not points:
         why = ", ".join(failed) or "every stationary point was a saddle"
         raise SolveError(f"FORM for {output} = {limit:g} found no design point ({tried} starts: {why})")
-    points.sort(key=lambda p: p.beta)
+    # by beta; points of one beta (a symmetric limit's mirror images) by their place in u, so that the
+    # order does not hang on which start found which
+    points.sort(key=lambda p: (round(p.beta, 8), tuple(np.round(p.u, 8))))
     return DesignPoints(output, float(limit), side, points, saddles, tried, failed, series_probability(points),
                         series_probability(points, "sorm"))
 
