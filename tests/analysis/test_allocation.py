@@ -245,3 +245,33 @@ def test_a_cycle_spec_on_a_sweep_too_coarse_for_its_bound_is_refused():
         mechtol.allocate(mechtol.loads(CYCLE_SLIDER_CRANK.replace("POSITIONS", "7")))
     r = mechtol.allocate(mechtol.loads(CYCLE_SLIDER_CRANK.replace("POSITIONS", "13")))
     assert set(r.tolerances) == {"r2", "r3"}
+
+
+def test_inputs_that_are_not_normal_are_allocated_with_a_nonlinear_check_by_default(problems):
+    # the DLM's n sigma gives the yield Phi(n) only for normal outputs: with non-normal inputs the
+    # default re-allocates, checked by Monte Carlo, and says so; with normal ones it does not
+    m, names = stack()
+    r = allocate(m)
+    assert r.iterations == 0 and r.verified is None and r.notes == ()
+    u = mechtol.Model("stack, uniform")
+    for name, bj in zip(names, (1.0, 8.0, 27.0)):
+        u.parameter(name, 10.0, tol=0.1, distribution="uniform")
+        u.cost(name, "reciprocal", a=0.0, b=bj, t_min=1e-5, t_max=10.0)
+    u.unknown("gap", 0.0)
+    u.equation("gap = x0 - x1 - x2")
+    u.output("gap", "gap")
+    u.spec("fit", "statistical", output="gap", limit=0.3, sigma_level=3.0)
+    r = allocate(u, samples=4000)
+    assert r.verified is True and r.checks is not None
+    assert len(r.notes) == 1 and "x0, x1, x2 are not normal" in r.notes[0]
+    assert allocate(u, iterations=0).notes == ()
+    with pytest.raises(AllocationError, match="whole number"):
+        allocate(u, iterations=-1)
+    # inputs fitted to measurements (two of them Johnson SU, kurtosis 36 and 6.6): the DLM alone misses
+    # the 3-sigma yield it promises; the default meets it, by a check with other samples (seed 9)
+    fitted = mechtol.load(problems / "fourbar_fig41_measured.toml")
+    alone = allocate(fitted, iterations=0)
+    assert not verify(fitted, alone, samples=4000, seed=9, positions=3)["path"].passed
+    default = allocate(fitted, samples=4000)
+    assert default.verified is True and "r1, r2, r3, r4 are not normal" in default.notes[0]
+    assert verify(fitted, default, samples=4000, seed=9, positions=3)["path"].passed

@@ -187,7 +187,13 @@ def test_fit_on_the_command_line(problems, capsys):
 def test_the_allocation_holds_the_measured_correlation(measured):
     # r3 and r4 are correlated (one fixture): at the allocated tolerances the band over the cycle, which
     # takes the full covariance (mechtol.analysis.bands), touches the spec's 0.05 cm at its worst position
+    # (iterations=0: the DLM's allocation itself; by default these non-normal fits are re-allocated)
     model = mechtol.load(measured)
-    r = mechtol.allocate(model)
+    r = mechtol.allocate(model, iterations=0)
     band = mechtol.error_band(mechtol.sweep(model.with_tolerances(r.tolerances), "theta6"))
     assert np.nanmax(band.normal_error) == pytest.approx(0.05, rel=1e-6)
+    # re-allocated, the band touches the limit the Monte Carlo check tightened it to
+    r = mechtol.allocate(model, samples=4000)
+    band = mechtol.error_band(mechtol.sweep(model.with_tolerances(r.tolerances), "theta6"))
+    assert r.effective_limits["path"] < 0.05
+    assert np.nanmax(band.normal_error) == pytest.approx(r.effective_limits["path"], rel=1e-6)

@@ -72,7 +72,7 @@ from .montecarlo import monte_carlo
 from .specs import bound_of, cycle_constraint, linearise, path_normal_of, with_limits
 from .worstcase import optimize, vertices
 
-__all__ = ["Allocation", "SpecResult", "Baseline", "Declared", "VertexCheck", "MonteCarloCheck",
+__all__ = ["AUTO_ITERATIONS", "Allocation", "SpecResult", "Baseline", "Declared", "VertexCheck", "MonteCarloCheck",
            "PositionCheck", "CycleCheck", "allocate", "verify", "AllocationError"]
 
 
@@ -170,6 +170,8 @@ class Allocation:
         Whether that check passed (None without ``iterations``).
     unverified : str, optional
         Why not, where it did not.
+    notes : tuple of str
+        What the user should know of how it was made (re-allocations chosen by default, and why).
 
     Attributes
     ----------
@@ -216,6 +218,7 @@ class Allocation:
     checks: dict | None = None
     verified: bool | None = None
     unverified: str | None = None
+    notes: tuple = ()
 
     def _repr_html_(self) -> str:
         rows = [[n, self.declared.tolerances[n], t, self.costs[n]] for n, t in self.tolerances.items()]
@@ -408,8 +411,8 @@ class _NLP:
         return np.array(sol["x"], dtype=float).ravel() * self.tmax, status
 
 
-def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: int = 0, samples: int = 20_000,
-             seed: int = 0, positions: int = 10) -> Allocation:
+def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: int | None = None,
+             samples: int = 20_000, seed: int = 0, positions: int = 10) -> Allocation:
     """Least-cost tolerances meeting the model's specifications (see the module docstring).
 
     Minimises sum_j c_j(t_j) over the tolerances t_j of the parameters with a cost model
@@ -431,14 +434,17 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
         parameter's unit, a limit in its output's).
     specs : sequence of str, optional
         The specs to meet; default: all of the model's.
-    iterations : int, default 0
+    iterations : int, optional
         After allocating, check each spec through the nonlinear equations with :func:`verify`'s
         test (``samples`` at ``positions`` positions, ``seed``) and, where it fails, re-allocate
         against a limit tightened by the ratio of the limit to what the check found (worst case:
         the vertices' largest deviation; statistical and normal: the deviation Monte Carlo finds
         at the promised yield); at most this many times. The final tolerances are checked too: the
-        result says whether they pass (``verified``) and, if not, why. Without it the allocation
-        rests on the DLM alone.
+        result says whether they pass (``verified``) and, if not, why. 0: the allocation rests on
+        the DLM alone. Default: 0 where that is exact to first order, else :data:`AUTO_ITERATIONS`
+        (with a note): where a statistical, normal or cycle spec meets an input that is not normal
+        (uniform, triangular, fitted to measurements ...), whose yield at n sigma the normal model's
+        Phi(n) does not give.
     samples : int, default 20_000
         With ``iterations``: the Monte Carlo samples of each check.
     seed : int, default 0
@@ -498,12 +504,17 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
     names = tuple(model.costs)
     if not names:
         raise AllocationError("no parameter has a cost model: declare them in [allocation]")
+    if iterations is not None and (isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0):
+        raise AllocationError(f"iterations must be a whole number, 0 or more (got {iterations!r})")
     chosen = list(model.specs) if specs is None else list(specs)
     for s in chosen:
         if s not in model.specs:
             raise AllocationError(f"unknown spec '{s}' (declared: {', '.join(model.specs) or 'none'})")
     if not chosen:
         raise AllocationError("no specification to meet: declare them in [specs]")
+    notes = []
+    if iterations is None:
+        iterations = _auto_iterations(model, chosen, notes)
     ratios = _ratios(model, names)
     lo = np.array([model.costs[n].t_min for n in names])
     hi = np.array([model.costs[n].t_max for n in names])
@@ -581,7 +592,28 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
                       status, baselines,
                       Declared(dict(zip(names, declared.tolist())), declared_cost,
                                _spec_report(rows, np.clip(declared, lo, hi), ratios)),
-                      done, rows, ratios, dict(limits), checks, verified, unverified)
+                      done, rows, ratios, dict(limits), checks, verified, unverified, tuple(notes))
+
+
+#: the re-allocations :func:`allocate` makes by default where the DLM's yield is not exact to first
+#: order (an input that is not normal under a statistical, normal or cycle spec)
+AUTO_ITERATIONS = 3
+
+
+def _auto_iterations(model: Model, chosen, notes: list) -> int:
+    """0 where every chosen spec's yield is the normal model's to first order (worst-case specs, or
+    every toleranced input normal), else AUTO_ITERATIONS, the reason appended to ``notes``."""
+    if all(model.specs[s].kind == "worst_case" for s in chosen):
+        return 0
+    odd = [p.name for p in model.parameters.values() if p.toleranced
+           and (p.fit is not None or p.distribution != "normal")]
+    if not odd:
+        return 0
+    shown = ", ".join(odd[:4]) + (f" and {len(odd) - 4} more" if len(odd) > 4 else "")
+    notes.append(f"{shown} {'is' if len(odd) == 1 else 'are'} not normal, so the DLM's n-sigma limit does not "
+                 f"give the yield Phi(n) promises: allocated with up to {AUTO_ITERATIONS} re-allocations "
+                 "checked by Monte Carlo through the nonlinear equations (iterations=0 leaves them out)")
+    return AUTO_ITERATIONS
 
 
 def _equal_shares(rows, ratios) -> np.ndarray:

@@ -19,10 +19,12 @@ def add_parser(sub):
                     "factor, and equal contributions) and, with --verify, check it through the nonlinear "
                     "equations (vertex enumeration, seeded Monte Carlo). Tolerances in declared units.")
     p.add_argument("problem", metavar="PROBLEM", help="problem file with [allocation] and [specs]")
-    p.add_argument("--iterations", type=int, default=0, metavar="K",
+    p.add_argument("--iterations", type=int, default=None, metavar="K",
                    help="re-allocate up to K times against limits tightened where the nonlinear check "
                         "(the one --verify makes, with the same samples) fails; the final tolerances are "
-                        "checked too (default 0: the DLM alone)")
+                        "checked too. 0: the DLM alone. Default: 0, or 3 where a statistical spec meets an "
+                        "input that is not normal (uniform, fitted to data ...), whose yield the DLM's "
+                        "n sigma does not give (the output says so)")
     p.add_argument("--verify", action="store_true", help="check the allocation through the nonlinear equations")
     p.add_argument("--samples", type=positive_int, default=20_000, metavar="N",
                    help="Monte Carlo samples per checked position (default 20000)")
@@ -34,7 +36,7 @@ def add_parser(sub):
 
 def run(args) -> int:
     model, _ = load_problem(args)
-    if args.iterations < 0:
+    if args.iterations is not None and args.iterations < 0:
         raise ArgumentError("--iterations must be 0 or more")
     result = allocate(model, iterations=args.iterations, samples=args.samples, seed=args.seed)
     checked = None

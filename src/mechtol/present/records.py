@@ -277,6 +277,7 @@ def allocation_record(allocation, verification=None) -> dict:
         "iterations": allocation.iterations,
         "verified": allocation.verified,
         "unverified": allocation.unverified,
+        "notes": list(allocation.notes),
         "status": allocation.status,
         "declared": {"tolerances": allocation.declared.tolerances, "cost": allocation.declared.cost,
                      "specs": {k: spec_result_record(s) for k, s in allocation.declared.specs.items()}},

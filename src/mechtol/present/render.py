@@ -288,6 +288,7 @@ def allocation_text(model, record) -> str:
         lines.append("the final tolerances pass the nonlinear check the re-allocation makes")
     elif record.get("unverified"):
         lines.append(f"not verified: {record['unverified']}")
+    lines += [f"note: {n}" for n in record.get("notes", ())]
     return "\n".join(lines)
 
 
