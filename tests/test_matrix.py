@@ -18,11 +18,14 @@ import sys
 import tomllib
 from functools import lru_cache
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import mechtol
+from mechtol.analysis.capability import capability
+from mechtol.analysis.design import DesignSpec, design, with_nominals
 from mechtol.analysis.montecarlo import sample
 from mechtol.analysis.sobol import sobol
 from mechtol.cli import main
@@ -398,15 +401,59 @@ def _edited(path: Path, name: str, factor: float, tmp: str) -> Path | None:
         edited, count = re.subn(rf"(\btols\s*=\s*\{{[^}}\n]*?\b{re.escape(name)}\s*=\s*){number}",
                                 lambda m: m.group(1) + repr(float(m.group(2)) * factor), text, flags=re.M)
         if count != 1:
-            return None
+            edited = _with_link_tolerance(text, name, factor, tmp)
+            if edited is None:
+                return None
     out = Path(tmp) / f"edited_{path.name}"
     out.write_text(edited, encoding="utf-8")
     return out
 
 
+def _with_link_tolerance(text: str, name: str, factor: float, tmp: str) -> str | None:
+    """A drawing with only a general tolerance (an import: ``tolerance = "m"``) and no [links] table,
+    with one added that states dimension NAME's own tolerance, ``factor`` times what the general one
+    gives it: ``[links] LINK = { tols = { NAME = t } }``, LINK the link whose name the dimension's starts
+    with (mechtol names a derived dimension LINK_...)."""
+    data = tomllib.loads(text)
+    if "joints" not in data or "links" in data or "tolerance" not in data.get("problem", {}):
+        return None
+    links = {link for j in data["joints"].values() for link in j.get("links", ())}
+    owner = max((link for link in links if name.startswith(f"{link}_")), key=len, default=None)
+    if owner is None:
+        return None
+    model = mechtol.loads(text)
+    t = model.parameters[name].tol * factor
+    return text.rstrip("\n") + f"\n\n[links]\n{owner} = {{ tols = {{ {name} = {t!r} }} }}\n"
+
+
+def _check_fitted_tol(path, model, name):
+    """--tol on an input fitted to measurements scales its fitted spread about the mean (the shape and
+    its copula correlation kept): no file states that, so the second way is the linear algebra, the
+    output covariance S D Sigma D S^T with D doubling NAME's row of the unedited parameter covariance."""
+    new = 2 * model.parameters[name].tol
+    a = json.loads(_cli(["analyze", str(path), "--method", "dlm", "--json", "--tol", f"{name}={new!r}"]))
+    c = json.loads(_cli(["analyze", str(path), "--method", "dlm", "--json"]))
+    comp = model.compiled
+    params = list(model.parameters)
+    n = len(params)
+    Sigma = comp.parameter_covariance[:n, :n] / np.outer(comp.x_scale[:n], comp.x_scale[:n])   # declared units
+    D = np.diag([2.0 if p == name else 1.0 for p in params])
+    outs = c["covariance"]["names"]
+    S = np.array([[c["sensitivity"][o][p] for p in params] for o in outs])
+    expected = S @ D @ Sigma @ D @ S.T
+    got = np.array(a["covariance"]["matrix"])
+    assert got == pytest.approx(expected, rel=1e-9, abs=1e-15 * np.abs(expected).max())
+    assert not np.allclose(got, np.array(c["covariance"]["matrix"]), rtol=1e-6)
+    # the sensitivities do not move (the fitted mean stays where it was)
+    assert _flat(a["sensitivity"]) == pytest.approx(_flat(c["sensitivity"]), rel=1e-12)
+
+
 def check_tol(kind, tmp):
     path = problem_file(kind, tmp)
     model = model_of(kind, tmp)
+    fitted = next((n for n, p in model.parameters.items() if p.tol and p.fit is not None), None)
+    if fitted is not None and not any(p.tol and p.fit is None for p in model.parameters.values()):
+        return _check_fitted_tol(path, model, fitted)
     name = next((n for n, p in model.parameters.items() if p.tol and p.fit is None
                  and _edited(path, n, 2.0, tmp) is not None), None)
     if name is None:
@@ -424,6 +471,10 @@ def check_tol(kind, tmp):
                 assert fa[k] == pytest.approx(fb[k], rel=1e-12, abs=1e-300), (key, k)
             else:
                 assert fa[k] == fb[k], (key, k)
+    # and the edit took: the doubled tolerance widens the worst case over the unedited file's
+    c = json.loads(_cli(["analyze", str(path), "--method", "dlm", "--json"]))
+    assert _flat(a["worst_case"]) != _flat(c["worst_case"])
+    assert mechtol.load(edited).parameters[name].tol == pytest.approx(new, rel=1e-12)
 
 
 def _flat(tree, prefix=""):
@@ -447,6 +498,68 @@ def check_report(kind, tmp):
     first = next(iter(wc.values()))
     first = first if isinstance(first, (int, float)) else next(iter(first.values()))
     assert f"{first:.5g}" in page or f"{first:.4g}" in page
+
+
+def check_capability(kind, tmp):
+    model = model_of(kind, tmp)
+    sol = solved(kind, tmp, _small(model, 0.01))
+    out = KINDS[kind]["output"]
+    s = mechtol.sensitivity(sol)
+    i = _index(s, out)
+    y0, sd = sol.outputs[out], float(s.rss[i])
+    if not sd > 0:
+        raise AssertionError(f"{out} does not vary")
+    # limits 3 and 4.5 first-order sigmas out: Cp = 7.5 / 6 = 1.25, Cpk = 1
+    limits = SimpleNamespace(name=out, lsl=y0 - 3 * sd, usl=y0 + 4.5 * sd)
+    n = 4000
+    mc = mechtol.monte_carlo(sol, samples=n, seed=8, keep_samples=True)
+    cap = capability(sol, [limits], sensitivity=s, mc=mc)[out]
+    assert cap.cp == pytest.approx(1.25, rel=1e-9) and cap.cpk == pytest.approx(1.0, rel=1e-9)
+    m = cap.methods["monte_carlo"]
+    _finite(m["cp"], m["cpk"])
+    # nearly linear (a hundredth of the tolerances): Monte Carlo's indices are the first-order ones within
+    # their sampling error (Bissell: se(Cpk) ~ sqrt(1/(9n) + Cpk^2/(2(n-1)))); the mean's offset counts too
+    se_cpk = math.sqrt(1 / (9 * n) + 1.0 / (2 * (n - 1)))
+    assert abs(m["cpk"] - 1.0) <= 4 * se_cpk + 0.02, m
+    assert abs(m["cp"] - 1.25) <= 4 * 1.25 / math.sqrt(2 * (n - 1)) + 0.02, m
+
+
+def check_dask(kind, tmp):
+    sol = solved(kind, tmp)
+    local = mechtol.monte_carlo(sol, samples=600, seed=9)
+    remote = mechtol.monte_carlo(sol, samples=600, seed=9, backend="dask")
+    # the workers rebuild the model from its declarations and take the same seeds: the same numbers
+    assert remote.solved == local.solved and remote.failed == local.failed
+    assert np.array_equal(remote.mean, local.mean) and np.array_equal(remote.std, local.std)
+
+
+def _design_spec(model, kind):
+    point = KINDS[kind].get("point")
+    over = next((i.name for i in model.inputs.values() if i.sweep is not None), None)
+    lengths = [n for n, p in model.parameters.items() if p.tol and p.fit is None and p.unit != "deg"
+               and abs(p.nominal) > 0][:3]
+    return DesignSpec(variables={n: (0.97 * model.parameters[n].nominal, 1.03 * model.parameters[n].nominal)
+                                 if model.parameters[n].nominal > 0 else
+                                 (1.03 * model.parameters[n].nominal, 0.97 * model.parameters[n].nominal)
+                                 for n in lengths},
+                      point=point, over=over, margin=0.25)
+
+
+def check_design(kind, tmp):
+    model = model_of(kind, tmp)
+    spec = _design_spec(model, kind)
+    d = design(model, spec, starts=2, samples=2000, check_positions=3)
+    assert d.status == "Solve_Succeeded"
+    # no worse than today's design (IPOPT meets its constraints to ~1e-8: a start already optimal may
+    # come back a hair above itself)
+    assert d.objective["after"] <= d.objective["before"] * (1 + 1e-6)
+    # the second way: the new design swept by continuation and its band computed afresh
+    new = with_nominals(model, {n: v["after"] for n, v in d.variables.items()})
+    band = mechtol.error_band(mechtol.sweep(new, spec.over), n=spec.sigma_level)
+    assert band.normal_error.max() == pytest.approx(d.objective["after"], rel=1e-6)
+    assert d.constraints["toggle"]["met"]
+    z = np.array(d.verification["mc_check"]["z"])
+    assert np.all(np.abs(z) <= 4), z
 
 
 CHECKS = {name: globals()[f"check_{name}"] for name in ANALYSES}
