@@ -162,3 +162,18 @@ def test_a_second_order_that_cannot_run_says_why(problems):
     assert "clearance" in result.skipped["second_order"]
     assert comparison_record(result)["skipped"]["second_order"] == result.skipped["second_order"]
     assert "second_order skipped:" in report_html(result)
+
+
+def test_the_page_shows_the_lockup_share_of_the_sweep(tmp_path, problems):
+    # issue 35: the share of builds that cannot run the whole sweep, on the page under the band; the
+    # same numbers as mechtol.lockup on the same sweep, samples and seed (the Grashof edge: 0.621 %)
+    path = problems / "fourbar_grashof_edge.toml"
+    assert main(["report", str(path), "--out", str(tmp_path), "--samples", "3000", "--seed", "4", "--format", "html",
+                 "--quiet"]) == 0
+    page = (tmp_path / "report.html").read_text(encoding="utf-8")
+    model = mechtol.load(path)
+    r = mechtol.lockup(mechtol.sweep(model, "theta2"), samples=3000, seed=4)
+    assert 0 < r.locked < 3000
+    assert (f"lock-up: {100 * r.monte_carlo:.3g} % of builds cannot run the whole sweep ({r.locked} of 3000 "
+            "samples;") in page
+    assert f"first order {100 * r.first_order:.3g} %" in page

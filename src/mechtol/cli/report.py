@@ -12,6 +12,7 @@ from ..analysis.allocation import allocate
 from ..analysis.bands import error_band
 from ..analysis.comparison import METHODS, compare
 from ..analysis.cycle import cycle_reliability
+from ..analysis.lockup import lockup
 from ..errors import MechtolError
 from ..present.files import save_figure, write_json, write_text
 from ..present.page import csv_tables, report_html
@@ -22,6 +23,10 @@ from ..solver.assembly import sweep
 from ..solver.sampling import DESIGNS
 from ._common import AT_HELP, add_tolerance_argument, load_problem, positive_int, seed
 from .sweep import limit_argument
+
+
+#: the common samples of the page's lock-up share (at every position of the sweep): --samples, at most this
+LOCKUP_SAMPLES = 10_000
 
 
 def add_parser(sub):
@@ -121,11 +126,17 @@ def _page(args, model, result, out: Path, cycles: dict, failed: dict) -> list[Pa
     and the allocation where the problem has them."""
     band = allocation = None
     swept = [i.name for i in model.inputs.values() if i.sweep is not None]
+    locked = None
     if model.point is not None and len(model.point) in (2, 3) and len(swept) == 1:
         try:
             band = error_band(sweep(model, swept[0]))
         except MechtolError as err:   # a sweep that does not assemble, a path that does not move: say so
             failed["band"] = f"{swept[0]}: {err}"
+        else:
+            try:   # the share of builds that cannot run the whole sweep, as sweep --samples gives it
+                locked = lockup(band.sweep, samples=min(args.samples, LOCKUP_SAMPLES), seed=args.seed)
+            except MechtolError as err:
+                failed["lockup"] = str(err)
     if model.costs and model.specs:
         try:
             allocation = allocate(model)
@@ -140,5 +151,5 @@ def _page(args, model, result, out: Path, cycles: dict, failed: dict) -> list[Pa
         return files
     text = Path(args.problem).read_text(encoding="utf-8")
     page = report_html(result, source=args.problem, source_text=text, band=band, allocation=allocation,
-                       date=datetime.date.today().isoformat(), failed=failed, cycles=cycles)
+                       date=datetime.date.today().isoformat(), failed=failed, cycles=cycles, lockup=locked)
     return [write_text(out / "report.html", page)]

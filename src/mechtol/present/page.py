@@ -27,9 +27,9 @@ import numpy as np
 from .._version import __version__
 from ..tables import cell, html_table
 from . import plots
-from .records import comparison_record
+from .records import comparison_record, lockup_record
 from .render import comparison_figure, histogram_figure, pareto_figure
-from .sweeps import band_figure, cycle_figure, cycle_rows
+from .sweeps import band_figure, cycle_figure, cycle_rows, lockup_line
 from .whatif import whatif_section
 
 __all__ = ["report_html", "advice", "csv_tables", "CSS"]
@@ -250,8 +250,21 @@ def _cycles(model, cycles, failed: str | None = None) -> list[str]:
     return parts
 
 
-def _band(model, band, check, failed: str | None = None, cycles=None, cycle_failed: str | None = None) -> str:
-    more = _cycles(model, cycles, cycle_failed)
+def _lockup(band, lockup, failed: str | None = None) -> list[str]:
+    """The share of builds that cannot run the whole sweep (a :class:`~mechtol.analysis.lockup.Lockup`), one
+    paragraph and its notes; or why it could not be had."""
+    if failed is not None:
+        return [_p(f"The lock-up share failed: {failed}", "note")]
+    if lockup is None:
+        return []
+    unit = band.sweep.model.inputs[band.input].unit if band is not None else None
+    record = lockup_record(lockup)
+    return [_p(lockup_line(lockup.input, record, unit))] + [_p(n, "note") for n in record["notes"]]
+
+
+def _band(model, band, check, failed: str | None = None, cycles=None, cycle_failed: str | None = None,
+          lockup=None, lockup_failed: str | None = None) -> str:
+    more = _lockup(band, lockup, lockup_failed) + _cycles(model, cycles, cycle_failed)
     if failed is not None:
         return _section("Over the cycle", _p(f"The sweep over the cycle failed: {failed}", "note"), *more)
     if band is None:
@@ -279,13 +292,14 @@ def _allocation(allocation, failed: str | None = None) -> str:
 
 def report_html(result, *, source: str | None = None, source_text: str | None = None, band=None, check=None,
                 allocation=None, date: str | None = None, failed: Mapping[str, str] | None = None,
-                cycles: Mapping | None = None) -> str:
+                cycles: Mapping | None = None, lockup=None) -> str:
     """The page (a str of HTML) for a :class:`~mechtol.analysis.comparison.Comparison` and, optionally, the
     band over the sweep with its check and an allocation; ``date`` (none in a reproduction, which
     must regenerate byte for byte) and the problem file's text (for its hash) for the provenance.
     ``failed``: {"band", "cycle" or "allocation": why} for a part that was tried and could not be had; its
     section says so instead of vanishing. ``cycles``: {name: :class:`~mechtol.analysis.cycle.CycleReliability`},
-    shown over the band."""
+    shown over the band; ``lockup``: the sweep's :class:`~mechtol.analysis.lockup.Lockup` (``failed["lockup"]``
+    where it could not be had), shown as one line under the band."""
     failed = dict(failed or {})
     model = result.model
     record = comparison_record(result)
@@ -298,7 +312,7 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             _p(model.description) if model.description else "",
             _problem(model, result), _position(model, result), _sensitivities(model, result, record),
             _worst_case(result), _monte_carlo(result, record), _limits(result), _sobol(result),
-            _band(model, band, check, failed.get("band"), cycles, failed.get("cycle")),
+            _band(model, band, check, failed.get("band"), cycles, failed.get("cycle"), lockup, failed.get("lockup")),
             _allocation(allocation, failed.get("allocation")),
             whatif_section(result, band, source=source) if result.sensitivity.varies else "",
             _section("What to tighten, what to relax",
