@@ -262,7 +262,7 @@ def check_sobol(kind, tmp):
     model = model_of(kind, tmp)
     sol = solved(kind, tmp, _small(model, 0.01))
     out = KINDS[kind]["output"]
-    r = sobol(sol, samples=1024, seed=3, outputs=[out], resamples=100)
+    r = sobol(sol, samples=1024, seed=3, outputs=[out])
     _finite(r.first, r.total)
     first, dlm = r.first[0], r.dlm[0]
     lo, hi = r.first_ci[0][:, 0], r.first_ci[0][:, 1]

@@ -59,6 +59,30 @@ def test_linear_model_indices_are_the_dlm_contributions():
     assert r.flagged == ()
 
 
+def test_the_intervals_cover_at_their_level_and_are_as_wide_as_the_spread_over_seeds():
+    # the intervals are Student's t over R = 8 independently scrambled replicates: repeated with 40
+    # independent seeds on the linear model (S_i known), they must cover at about 95 % and be as wide
+    # as the indices' own spread over the seeds says: mean width = 2 t_7 E[s] / sqrt(R) against
+    # 2 z sd_seeds, a ratio of t_7 / z c4(8) = 2.365 / 1.96 x 0.965 = 1.16. The spread's estimate from
+    # 40 seeds is good to 1/sqrt(2 x 39) = 11 %: [0.8, 1.6] is 3 of those either side. (A bootstrap
+    # over the rows of one scrambled sequence came out 5-8 times too wide here; a 0.9999 level 3.3.)
+    m = mechtol.Model("linear")
+    for name, s in (("a", 0.1), ("b", 0.3), ("c", 0.2)):
+        m.parameter(name, 1.0, sigma=s, distribution="normal")
+    m.output("y", "2*a - b + 0.5*c")
+    sol = mechtol.solve(m)
+    share = np.array([4 * 0.01, 0.09, 0.25 * 0.04]) / (4 * 0.01 + 0.09 + 0.25 * 0.04)
+    runs = [sobol(sol, samples=256, seed=100 + k) for k in range(40)]
+    first = np.array([r.first[0] for r in runs])
+    ci = np.array([r.first_ci[0] for r in runs])                     # (seeds, sources, 2)
+    covered = (ci[..., 0] <= share) & (share <= ci[..., 1])
+    # 95 % of 40 is 38, binomial sd 1.4: 32 is over 4 of them below
+    assert np.all(covered.sum(axis=0) >= 32), covered.sum(axis=0)
+    ratio = (ci[..., 1] - ci[..., 0]).mean(axis=0) / (2 * 1.959964 * first.std(axis=0, ddof=1))
+    assert np.all((0.8 <= ratio) & (ratio <= 1.6)), ratio
+    assert runs[0].replicates == 8 and runs[0].confidence == 0.95 and runs[0].samples == 256
+
+
 def test_fourbar_indices_match_the_dlm(problems):
     # thesis Fig 4.1 at theta6 = 120: nearly linear at +-0.03 cm, so the Sobol indices of P.x, P.y
     # agree with the DLM contributions (within 0.02 of each, the bootstrap's own width)

@@ -13,11 +13,18 @@ scrambled Sobol sequence in the standard normal space of every draw, mapped thro
 parameters' copula, :func:`mechtol.model.distributions.to_parameters`) and, for each source i, A with
 source i's draws taken from B; the N (k + 2) parameter sets are solved in one batched call
 (:func:`mechtol.solver.batch.solve_many`), and scipy.stats.sobol_indices turns the outputs into the
-indices (Saltelli's first-order, Jansen's total estimator), their confidence intervals
-bootstrapped (percentile, seeded) over the N rows. A source is a toleranced parameter, or a
-joint clearance or position zone with its two draws together (a group index). Rows where any
-solve failed are dropped (counted in ``failed``), keeping the first power of two of the rest:
-the indices are then those of the assembled population.
+indices (Saltelli's first-order, Jansen's total estimator). A source is a toleranced parameter, or
+a joint clearance or position zone with its two draws together (a group index).
+
+The N rows are R independently scrambled Sobol sequences of N / R rows (randomised quasi-Monte
+Carlo, L'Ecuyer 2018): the indices are the mean of the R replicates' and their intervals Student's
+t over them, mean +- t_(R-1) sd / sqrt(R). A bootstrap over the rows, which treats them as
+independent draws, would not do: the rows of one scrambled sequence are balanced, not independent,
+and for a smooth output its intervals came out five to eight times wider than the spread of the
+indices over seeds (tests/analysis/test_sobol.py checks width and coverage by repetition).
+Rows where any solve failed are dropped (counted in ``failed``), keeping in every replicate the
+same number of assembled rows, the largest power of two all of them have: the indices are then
+those of the assembled population.
 
 The indices assume independent sources: a model with correlated parameters is refused (their
 Sobol indices would not add up to anything; Shapley effects would, and are not implemented).
@@ -58,12 +65,13 @@ class SobolIndices:
     output_names, sources : tuple of str
     first, total : ndarray, shape (n_outputs, n_sources)
     first_ci, total_ci : ndarray, shape (n_outputs, n_sources, 2)
-        The bootstrap intervals at ``confidence``.
+        The intervals at ``confidence``: Student's t over the ``replicates`` independently scrambled
+        replicates.
     dlm : ndarray, shape (n_outputs, n_sources)
         The first-order DLM contribution of each source (a joint's: its block's); NaN for an output
         the first-order model gives no variance (``dlm_missing``), where a share is not defined.
     samples : int
-        N, the rows the indices were estimated from (a power of two).
+        N, the rows the indices were estimated from (R replicates of a power of two each).
     evaluations : int
         Parameter sets solved, N_drawn (k + 2).
     failed : dict
@@ -71,6 +79,8 @@ class SobolIndices:
     dropped : int
     seed : int
     confidence : float
+    replicates : int
+        R, the independently scrambled replicates the intervals are taken over.
     """
 
     output_names: tuple
@@ -86,6 +96,7 @@ class SobolIndices:
     dropped: int
     seed: int
     confidence: float
+    replicates: int = 8
 
     @property
     def disagreement(self) -> np.ndarray:
@@ -121,7 +132,7 @@ def _dlm_shares(sens, c, groups, idx) -> np.ndarray:
 
 
 def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, outputs: Sequence[str] | None = None,
-          confidence: float = 0.95, resamples: int = 500) -> SobolIndices:
+          confidence: float = 0.95, replicates: int = 8) -> SobolIndices:
     """First-order and total Sobol indices of ``outputs`` (default: every output) about ``solution``.
 
     Parameters
@@ -129,11 +140,12 @@ def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, out
     samples : int
         N, a power of two: N (k + 2) solves for k sources.
     seed : int
-        Seeds the Sobol sequence's scrambling and the bootstrap.
+        Seeds the Sobol sequences' scrambling.
     confidence : float
-        Of the bootstrap intervals.
-    resamples : int
-        Bootstrap resamples.
+        Of the intervals.
+    replicates : int
+        R, a power of two: the N rows are R independently scrambled sequences of N / R rows (8 or
+        more each), the intervals Student's t over them.
 
     Raises
     ------
@@ -147,6 +159,14 @@ def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, out
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 8 \
             or samples & (samples - 1):
         raise ArgumentError(f"Sobol samples must be a power of two (8 or more), got {samples!r}")
+    if isinstance(replicates, bool) or not isinstance(replicates, (int, np.integer)) or replicates < 2 \
+            or replicates & (replicates - 1):
+        raise ArgumentError(f"Sobol replicates must be a power of two (2 or more), got {replicates!r}")
+    if samples // replicates < 8:
+        raise ArgumentError(f"{samples} Sobol samples in {replicates} replicates leave {samples // replicates} "
+                            "rows to each: at least 8 are needed (ask for more samples or fewer replicates)")
+    if not 0 < confidence < 1:
+        raise ArgumentError(f"confidence must lie between 0 and 1, got {confidence!r}")
     ref = solution_of(solution)
     model, c = ref.model, ref.compiled
     if model.correlations:
@@ -158,9 +178,12 @@ def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, out
         raise MechtolError("no parameter is toleranced: there is nothing to split the variance among")
     outputs = tuple(outputs) if outputs is not None else c.output_names
     idx = [c.index("outputs", o) for o in outputs]
-    d, k, n = c.draws, len(groups), int(samples)
-    engine = stats.qmc.Sobol(2 * d, scramble=True, rng=np.random.default_rng(seed_sequence(seed)))
-    AB = special.ndtri(np.clip(engine.random(n).T, 2.0**-53, 1 - 2.0**-53))
+    d, k, n, R = c.draws, len(groups), int(samples), int(replicates)
+    per = n // R
+    # R independent scramblings, their rows side by side: replicate r holds columns r per .. (r + 1) per
+    units = [stats.qmc.Sobol(2 * d, scramble=True, rng=np.random.default_rng(s)).random(per).T
+             for s in seed_sequence(seed).spawn(R)]
+    AB = special.ndtri(np.clip(np.concatenate(units, axis=1), 2.0**-53, 1 - 2.0**-53))
     A, B = AB[:d], AB[d:]
     pages = [A, B]
     for _, rows in groups:
@@ -170,24 +193,27 @@ def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, out
     result = solve_many(ref, to_parameters(model, np.concatenate(pages, axis=1)))
     y = (result.y[idx] / c.y_scale[idx, None]).reshape(len(idx), k + 2, n)
     ok = result.ok.reshape(k + 2, n).all(axis=0)
-    keep = np.flatnonzero(ok)
-    m = 2 ** int(math.floor(math.log2(len(keep)))) if len(keep) else 0
+    kept = [r * per + np.flatnonzero(ok[r * per:(r + 1) * per]) for r in range(R)]
+    fewest = min(len(rows) for rows in kept)
+    m = 2 ** int(math.floor(math.log2(fewest))) if fewest else 0
     if m < 8:
-        raise MechtolError(f"only {len(keep)} of {n} Sobol rows assembled: too few for indices")
-    keep = keep[:m]
-    f_A, f_B = y[:, 0, keep], y[:, 1, keep]
-    f_AB = np.moveaxis(y[:, 2:, :][:, :, keep], 1, 0)           # (k, outputs, m)
+        raise MechtolError(f"only {fewest} of the {per} Sobol rows of a replicate assembled: too few for indices")
 
     def indices(rows):
-        res = stats.sobol_indices(func={"f_A": f_A[:, rows], "f_B": f_B[:, rows], "f_AB": f_AB[..., rows]}, n=m)
-        return (np.reshape(res.first_order, (len(idx), k)), np.reshape(res.total_order, (len(idx), k)))
+        f_A, f_B, f_AB = y[:, 0, rows], y[:, 1, rows], np.moveaxis(y[:, 2:, rows], 1, 0)   # f_AB: (k, outputs, m)
+        res = stats.sobol_indices(func={"f_A": f_A, "f_B": f_B, "f_AB": f_AB}, n=m)
+        return np.reshape(res.first_order, (len(idx), k)), np.reshape(res.total_order, (len(idx), k))
 
-    first, total = indices(slice(None))
-    boot = stats.bootstrap((np.arange(m),), lambda r: np.concatenate([a.ravel() for a in indices(r)]),
-                           n_resamples=resamples, confidence_level=confidence, method="percentile",
-                           vectorized=False, rng=np.random.default_rng(seed_sequence((seed, 1))))
-    lo, hi = (v.reshape(2, len(idx), k) for v in (boot.confidence_interval.low, boot.confidence_interval.high))
+    each = [indices(rows[:m]) for rows in kept]
+    t = stats.t.ppf(0.5 + 0.5 * confidence, R - 1) / math.sqrt(R)
+
+    def interval(values):
+        mean, sd = values.mean(axis=0), values.std(axis=0, ddof=1)
+        return mean, np.stack([mean - t * sd, mean + t * sd], axis=-1)
+
+    first, first_ci = interval(np.array([f for f, _ in each]))
+    total, total_ci = interval(np.array([tt for _, tt in each]))
     dlm = _dlm_shares(sensitivity(ref), c, groups, idx)
     failed = {kind: int(v) for kind, v in result.failed().items()}
-    return SobolIndices(outputs, tuple(name for name, _ in groups), first, total, np.stack([lo[0], hi[0]], axis=-1),
-                        np.stack([lo[1], hi[1]], axis=-1), dlm, m, n * (k + 2), failed, n - m, seed, confidence)
+    return SobolIndices(outputs, tuple(name for name, _ in groups), first, total, first_ci, total_ci, dlm, m * R,
+                        n * (k + 2), failed, n - m * R, seed, confidence, R)

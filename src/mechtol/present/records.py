@@ -358,6 +358,7 @@ def sobol_record(si) -> dict:
                       for j, src in enumerate(si.sources)} for i, o in enumerate(si.output_names)},
         "sobol_run": {"samples": si.samples, "evaluations": si.evaluations, "failed": dict(si.failed),
                       "dropped": si.dropped, "seed": si.seed, "confidence": si.confidence,
+                      "replicates": si.replicates,
                       "disagreement": _row(si.output_names, si.disagreement), "flagged": list(si.flagged),
                       "dlm_missing": list(si.dlm_missing)},
     }

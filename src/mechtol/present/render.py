@@ -221,7 +221,7 @@ def comparison_text(model, record) -> str:
                              f"{pct(v['total_ci'][0], 3)} - {pct(v['total_ci'][1], 3)}"])
         dropped = f", {run['dropped']} rows dropped for failed solves" if run["dropped"] else ""
         lines += [f"Sobol indices through the nonlinear model (%; {run['samples']} rows, {run['evaluations']} solves"
-                  f"{dropped}; {100 * run['confidence']:g} % bootstrap intervals)",
+                  f"{dropped}; {100 * run['confidence']:g} % intervals over {run['replicates']} scrambled replicates)",
                   table(["output", "source", "DLM", "first", "first CI", "total", "total CI"], rows)]
         lines += [f"warning: the first-order DLM contributions of {', '.join(run['flagged'])} disagree with the "
                   f"Sobol indices by more than 10 points: the linear model is not to be trusted there"
@@ -411,7 +411,8 @@ def comparison_markdown(result: Comparison, *, figure: str | None = None, source
         lines += ["## Global sensitivity (Sobol indices)", "",
                   f"Through the nonlinear model: {si.samples:,} rows, {si.evaluations:,} solves"
                   + (f", {si.dropped} rows dropped for failed solves" if si.dropped else "")
-                  + f"; {100 * si.confidence:g} % bootstrap intervals.", "",
+                  + f"; {100 * si.confidence:g} % intervals, Student's t over {si.replicates} independently "
+                    "scrambled replicates.", "",
                   "| output | source | DLM first order | Sobol first order | Sobol total |", "|---|---|---|---|---|"]
         for i, o in enumerate(si.output_names):
             for j, src in enumerate(si.sources):

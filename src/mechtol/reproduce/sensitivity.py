@@ -109,8 +109,9 @@ def _readme(r, pngs) -> str:
 
 `mechtol reproduce sensitivity` — the DLM's percent contributions (thesis Section 3.3.4,
 S_ij² σ_j² / σ_i²) beside the Sobol indices through the nonlinear model: first order (the share
-a source explains alone) and total (with its interactions), {SOBOL_SAMPLES:,} rows of a scrambled
-Sobol sequence each, 95 % bootstrap intervals (`mechtol.analysis.sobol`).
+a source explains alone) and total (with its interactions), {SOBOL_SAMPLES:,} rows each, in 8
+independently scrambled Sobol sequences, 95 % intervals Student's t over them
+(`mechtol.analysis.sobol`).
 
 ## The Ishigami function (`problems/ishigami.toml`)
 
