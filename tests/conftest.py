@@ -28,3 +28,23 @@ def pytest_collection_modifyitems(config, items):
 def problems():
     """The project's problem files."""
     return PROBLEMS
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """The figures the code under test saves, in order, as (figure, path): tests read back what is drawn
+    (the artists' data) instead of a PNG's size. Every module's ``save_figure`` is wrapped."""
+    import sys
+
+    from mechtol.present import files
+
+    original, saved = files.save_figure, []
+
+    def capture(fig, path, *args, **kwargs):
+        saved.append((fig, Path(path)))
+        return original(fig, path, *args, **kwargs)
+
+    for name, module in list(sys.modules.items()):
+        if name.startswith("mechtol") and getattr(module, "save_figure", None) is original:
+            monkeypatch.setattr(module, "save_figure", capture)
+    return saved

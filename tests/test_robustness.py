@@ -112,8 +112,10 @@ def test_a_long_monte_carlo_is_refused_unless_asked(problems, capfd, monkeypatch
 
 
 def test_the_time_left_reads_as_a_duration():
-    assert _common._duration(3 * 86400) == "3.0 days"
-    assert "minutes" in _common._duration(600)
+    # each unit from its own threshold up, the number in that unit (600 s is 10 minutes, not 600)
+    cases = {59: "59 s", 60: "1.0 minutes", 600: "10.0 minutes", 5400: "1.5 hours", 7200: "2.0 hours",
+             3 * 86400: "3.0 days", 1e7: "115.7 days"}
+    assert {s: _common._duration(s) for s in cases} == cases
 
 
 SINGULAR_AT_NOMINAL = """

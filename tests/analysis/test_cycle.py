@@ -200,10 +200,32 @@ def test_sweep_limit_on_the_command_line(problems, capsys):
         assert message in capsys.readouterr().err
 
 
-def test_sweep_limit_draws_the_shares(problems, tmp_path, capsys):
+def test_sweep_limit_draws_the_shares(problems, tmp_path, capsys, figures):
     plot = tmp_path / "band.png"
-    assert main(["sweep", str(problems / "fourbar_fig41.toml"), "--limit", "P=0.05", "--plot", str(plot)]) == 0
+    assert main(["sweep", str(problems / "fourbar_fig41.toml"), "--limit", "P=0.05", "--plot", str(plot),
+                 "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
     assert plot.stat().st_size > 10_000 and (tmp_path / "band_P.png").stat().st_size > 10_000
+    # what is drawn is the record's (read back from the figures' artists): the band, then the cycle's
+    # figure, its 3-sigma band about the mean above and the first-order share outside at each position below
+    (band, _), (cycle, path) = figures
+    assert np.allclose(band.axes[0].lines[0].get_ydata(), record["max_normal_error"], rtol=1e-12, atol=0)
+    r = record["cycle"]["P"]
+    top, bottom = cycle.axes
+    assert path == tmp_path / "band_P.png"
+    (fill,) = top.collections
+    v = fill.get_paths()[0].vertices
+    for x, sigma in list(zip(r["along"]["values"], r["along"]["sigma"]))[::9]:
+        ys = v[np.isclose(v[:, 0], x, rtol=0, atol=1e-9), 1]      # the band's edges at this position
+        assert (ys.max() - ys.min()) / 2 == pytest.approx(3 * sigma, rel=1e-9)
+    (pointwise,) = [ln for ln in bottom.lines if ln.get_label() == "outside at this position (first order)"]
+    # (the figure draws the fine grid, the record keeps the sweep's positions: compare where they meet)
+    x, y = np.asarray(pointwise.get_xdata()), np.asarray(pointwise.get_ydata())
+    at = [int(np.flatnonzero(np.isclose(x, value, rtol=0, atol=1e-9))[0]) for value in r["along"]["values"]]
+    assert np.allclose(y[at], r["along"]["pointwise"], rtol=1e-12, atol=0)
+    levels = {ln.get_label(): ln.get_ydata()[0] for ln in bottom.lines if ln.get_label().startswith("cycle,")}
+    assert levels["cycle, first order"] == pytest.approx(r["normal"], rel=1e-12)
+    assert levels["cycle, first-order bound"] == pytest.approx(r["upcrossing_bound"], rel=1e-12)
 
 
 def test_allocating_against_the_cycle_matches_the_closed_form():

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import mechtol
+from closed_forms import hessian_diagonal
 from mechtol.cli import main
 from mechtol.errors import ProblemError
 
@@ -140,20 +141,37 @@ def test_the_speed_band_checked_by_monte_carlo(problems):
         assert np.all(np.abs(check.normal_error - band.normal_error[[3, 9, 15]]) < 4 * se), output
 
 
-def test_sweep_draws_a_rates_band(problems, tmp_path, capsys):
+def test_sweep_draws_a_rates_band(problems, tmp_path, capsys, figures):
     png = tmp_path / "a.png"
     assert main(["sweep", str(problems / "slider_crank_motion.toml"), "--output", "a", "--plot", str(png),
-                 "--quiet"]) == 0
-    text = capsys.readouterr().out
-    assert "3-sigma error of a from" in text and png.stat().st_size > 10_000
+                 "--quiet", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert png.stat().st_size > 10_000
+    # the figure draws the acceleration's 3-sigma band of the record (read back from its line)
+    ((fig, path),) = figures
+    line = fig.axes[0].lines[0]
+    assert path == png and np.array_equal(line.get_xdata(), record["values"])
+    assert np.allclose(line.get_ydata(), record["max_normal_error"], rtol=1e-12, atol=0)
+    assert max(record["max_normal_error"]) > 0
 
 
 def test_second_order_sobol_and_allocation_take_rates(motion):
     sol = mechtol.solve(motion)
     so = mechtol.second_order(sol)
     k = so.output_names.index("a")
-    assert np.isfinite(so.mean_shift[k]) and so.std[k] == pytest.approx(
-        mechtol.sensitivity(sol).rss[k], rel=0.01)
+    assert so.std[k] == pytest.approx(mechtol.sensitivity(sol).rss[k], rel=0.01)
+    # the acceleration's second-order mean shift, 1/2 sum_i d2a/dx_i^2 sigma_i^2 (independent normal
+    # inputs), against second differences of the nonlinear solve (step 0.01 mm: the truncation, h^2/12
+    # of the fourth derivative, and the round-off, 4 eps |a| / h^2, both far below 1e-4 of the shift);
+    # its sign is the point
+    names = list(motion.parameters)
+    assert not motion.correlations and all(motion.parameters[n].distribution == "normal" for n in names)
+    x0 = np.array([motion.parameters[n].nominal for n in names])
+    sigma = np.array([motion.parameters[n].sigma for n in names])
+    curvature = hessian_diagonal(lambda x: mechtol.solve(motion, parameters=dict(zip(names, x))).outputs["a"],
+                                 x0, 0.01)
+    expected = 0.5 * float(np.sum(curvature * sigma**2))
+    assert abs(expected) > 1e-5 and so.mean_shift[k] == pytest.approx(expected, rel=1e-4)
     from mechtol.analysis.sobol import sobol
     si = sobol(sol, samples=512, seed=1, outputs=["v"])
     assert si.first.shape == (1, 3) and abs(si.first.sum() - 1) < 0.05      # nearly additive at +-0.1 mm

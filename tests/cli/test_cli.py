@@ -4,6 +4,7 @@ import json
 import math
 import sys
 
+import numpy as np
 import pytest
 
 import mechtol
@@ -191,13 +192,24 @@ def test_analyze_human(capsys, problems):
         assert fragment in out
 
 
-def test_sweep_json_and_plot(capsys, problems, tmp_path):
+def test_sweep_json_and_plot(capsys, problems, tmp_path, figures):
     png = tmp_path / "band.png"
     code, out, _ = run(capsys, "sweep", str(problems / "fourbar_fig41.toml"), "--samples", "2000",
                        "--check-positions", "2", "--plot", str(png), "--json")
     data = json.loads(out)
     assert code == 0 and len(data["values"]) == 100 and len(data["max_normal_error"]) == 100
     assert len(data["mc_check"]["values"]) == 2 and png.stat().st_size > 10_000
+    # the figure draws the record's numbers: the band's line is the 3-sigma normal error at each position
+    # and the Monte Carlo points are the check's (read back from the figure's artists, not its file size)
+    ((fig, path),) = figures
+    assert path == png
+    ax = fig.axes[0]
+    line = ax.lines[0]
+    assert np.array_equal(line.get_xdata(), data["values"])
+    assert np.allclose(line.get_ydata(), data["max_normal_error"], rtol=1e-12, atol=0)
+    points = [c for c in ax.containers if hasattr(c, "lines") and c.lines[0] is not None]
+    x, y = points[0].lines[0].get_data()
+    assert np.allclose(x, data["mc_check"]["values"]) and np.allclose(y, data["mc_check"]["max_normal_error"])
 
 
 def test_sweep_needs_a_point(capsys, problems):
