@@ -11,6 +11,22 @@ import pytest
 MECHTOL = [sys.executable, "-m", "mechtol"]
 
 
+def _interruptible():
+    """For a child that a test interrupts: SIGINT back to its default disposition before Python starts
+    (a job started in the background of a non-interactive shell inherits SIGINT ignored, which Python,
+    like any Unix program, keeps), so that the child's Python installs its KeyboardInterrupt handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def interrupt_handler():
+    """Python's own SIGINT handler in this process for the test (the suite may run in the background
+    with SIGINT ignored, where an os.kill(SIGINT) would do nothing), the disposition restored after."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 def test_two_runs_into_one_results_folder(tmp_path):
     out = tmp_path / "results"
     runs = [subprocess.Popen([*MECHTOL, "reproduce", *targets, "--out", str(out), "--quiet"])
@@ -28,7 +44,8 @@ def test_an_interrupted_run_leaves_complete_files_or_none(tmp_path):
     from mechtol.reproduce import TARGETS
 
     out = tmp_path / "results"
-    run = subprocess.Popen([*MECHTOL, "reproduce", "all", "--out", str(out), "--quiet"], stderr=subprocess.PIPE)
+    run = subprocess.Popen([*MECHTOL, "reproduce", "all", "--out", str(out), "--quiet"], stderr=subprocess.PIPE,
+                           preexec_fn=_interruptible)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(out.glob("*/summary.json")):
         time.sleep(0.05)
@@ -53,7 +70,7 @@ def test_the_same_seed_gives_identical_summaries_across_processes(problems, prob
     assert json.dumps(mc(), sort_keys=True) == json.dumps(mc(), sort_keys=True)
 
 
-def test_a_ctrl_c_inside_ipopt_stays_an_interrupt():
+def test_a_ctrl_c_inside_ipopt_stays_an_interrupt(interrupt_handler):
     # CasADi's IPOPT interface catches a KeyboardInterrupt raised in its callbacks and returns the
     # status NonIpopt_Exception_Thrown; mechtol's worst case, FORM, allocation and design would then
     # try their next start and carry on (a reproduce run once ignored Ctrl-C this way). Here the
@@ -93,7 +110,7 @@ def test_a_ctrl_c_inside_ipopt_stays_an_interrupt():
 
 
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")    # the swallowing, shown
-def test_an_interrupt_a_weakref_callback_swallowed_is_raised_again():
+def test_an_interrupt_a_weakref_callback_swallowed_is_raised_again(interrupt_handler):
     # a Ctrl-C handled while a weakref callback runs (matplotlib's transforms have them) is printed as
     # "Exception ignored" and lost; a reproduce run once went on to the end that way. Within
     # interrupts_kept the noted interrupt is raised at the next checkpoint, or when the block ends
@@ -154,3 +171,27 @@ def test_reproduce_computes_as_the_reference_platform(tmp_path):
             assert recorded["batch_step"]["isa"] in (REFERENCE, None)       # None: no C compiler
         elif not os.environ.get("NPY_DISABLE_CPU_FEATURES"):                # this process unpinned
             assert recorded["numpy_cpu_features"] == environment()["numpy_cpu_features"]
+
+
+def test_an_inherited_ignored_interrupt_is_kept():
+    # a run started with SIGINT ignored (nohup, a background job of a script) keeps it ignored, as Unix
+    # programs do: mechtol's interrupt bookkeeping installs its handler only over Python's own
+    code = ("import signal, sys\n"
+            "from mechtol.errors import interrupts_kept\n"
+            "assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN\n"
+            "with interrupts_kept():\n"
+            "    inside = signal.getsignal(signal.SIGINT)\n"
+            "sys.exit(0 if inside is signal.SIG_IGN and signal.getsignal(signal.SIGINT) is signal.SIG_IGN else 1)\n")
+    ignored = subprocess.run([sys.executable, "-c", code], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert ignored.returncode == 0
+    # and a SIGINT such a run receives does not stop it, nor is it noted for a later checkpoint
+    code = ("import os, signal\n"
+            "from mechtol.errors import checkpoint, interrupts_kept\n"
+            "with interrupts_kept():\n"
+            "    os.kill(os.getpid(), signal.SIGINT)\n"
+            "    sum(range(100_000))\n"
+            "    checkpoint()\n"
+            "print('kept going')\n")
+    run = subprocess.run([sys.executable, "-c", code], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+                         capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout == "kept going\n", run.stderr
