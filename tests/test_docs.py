@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 import mechtol
+from support import import_graph
 
 MODULES = sorted(m.name for m in pkgutil.walk_packages(mechtol.__path__, "mechtol.")
                  if not m.name.endswith("__main__"))
@@ -27,10 +28,62 @@ def test_docstring_examples(name):
     assert result.attempted > 0 and result.failed == 0
 
 
+#: the modules without a runnable example: packages, the command line and the reproductions (run by
+#: their own tests), and the analyses whose examples would take seconds; the list is exact, so an
+#: example deleted (or turned into +SKIP) fails here, and one added asks for its module's line to go
+WITHOUT_EXAMPLES = {
+    "mechtol._version",
+    "mechtol.analysis",
+    "mechtol.analysis.capability",
+    "mechtol.analysis.design",
+    "mechtol.analysis.sobol",
+    "mechtol.analysis.specs",
+    "mechtol.cli",
+    "mechtol.cli._common",
+    "mechtol.cli.allocate",
+    "mechtol.cli.analyze",
+    "mechtol.cli.design",
+    "mechtol.cli.fit",
+    "mechtol.cli.imports",
+    "mechtol.cli.loops",
+    "mechtol.cli.report",
+    "mechtol.cli.reproduce",
+    "mechtol.cli.sensitivity",
+    "mechtol.cli.solve",
+    "mechtol.cli.sweep",
+    "mechtol.compliant",
+    "mechtol.model",
+    "mechtol.present",
+    "mechtol.present.files",
+    "mechtol.present.page",
+    "mechtol.present.plots",
+    "mechtol.present.records",
+    "mechtol.reproduce.chapter3",
+    "mechtol.reproduce.chapter4",
+    "mechtol.reproduce.chapter5",
+    "mechtol.reproduce.clearance",
+    "mechtol.reproduce.compliance",
+    "mechtol.reproduce.cycle",
+    "mechtol.reproduce.handout",
+    "mechtol.reproduce.measured",
+    "mechtol.reproduce.motion",
+    "mechtol.reproduce.sensitivity",
+    "mechtol.reproduce.spatial",
+    "mechtol.reproduce.studies",
+    "mechtol.reproduce.synthesis",
+    "mechtol.reproduce.target",
+    "mechtol.reproduce.thesis",
+    "mechtol.solver",
+    "mechtol.solver.dask_backend",
+    "mechtol.solver.kernels",
+    "mechtol.solver_options",
+}
+
+
 def test_how_many_modules_have_examples():
-    # a floor, raised as examples are added: an example deleted (or turned into +SKIP) shows here
-    without = sorted(set(MODULES) - set(WITH_EXAMPLES))
-    assert len(WITH_EXAMPLES) >= 33, f"{len(WITH_EXAMPLES)} modules with examples; none in {', '.join(without)}"
+    without = set(MODULES) - set(WITH_EXAMPLES)
+    assert without == WITHOUT_EXAMPLES, (sorted(without - WITHOUT_EXAMPLES), sorted(WITHOUT_EXAMPLES - without))
+    assert len(WITH_EXAMPLES) >= 44
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,13 +142,12 @@ def test_architecture_names_every_module():
 def test_architecture_gives_the_folders_in_import_order():
     # docs/architecture.md: a module imports only its own folder, the folders listed above its own
     # and the foundations; within a folder, only the modules listed above it
-    from test_api import _import_graph
 
     units = _architecture()
     rank = {unit: k for k, (unit, _) in enumerate(units)}
     within = {unit: {m: k for k, m in enumerate(ms)} for unit, ms in units}
     assert [u for u, _ in units][-7:] == ["model", "compliant", "solver", "analysis", "present", "reproduce", "cli"]
-    graph, _ = _import_graph()
+    graph, _ = import_graph()
     wrong = []
     for module, targets in graph.items():
         here = _unit(module)
@@ -153,3 +205,11 @@ def test_every_export_has_numpydoc_sections(name, obj):
     assert not missing, f"mechtol.{name}'s docstring lacks {', '.join(missing)}"
     examples = [e for t in doctest.DocTestFinder(recurse=False).find(obj, name) for e in t.examples]
     assert any(not e.options.get(doctest.SKIP) for e in examples), f"mechtol.{name} has no runnable example"
+    # and the sections say what the signature has: numpydoc's own validator, its errors of content
+    # (a parameter not documented, one documented that does not exist or out of order, a function's
+    # missing Returns, no summary); its style notes (a full stop, See Also) are not asked for
+    from numpydoc.validate import validate
+
+    content = {"PR01", "PR02", "PR03", "PR06", "PR10", "RT01", "GL08", "SS01"}
+    errors = [f"{code}: {text}" for code, text in validate(f"mechtol.{name}")["errors"] if code in content]
+    assert not errors, f"mechtol.{name}: " + "; ".join(errors)

@@ -95,6 +95,10 @@ class MechtolError(Exception):
     ProblemError - <string>: unknown table [paramters] (known: ...) (did you mean 'parameters'?)
     """
 
+    def __init__(self, message: str = ""):
+        # one message, as the docstring says (the subclasses that carry more define their own)
+        super().__init__(message)
+
 
 class ProblemError(MechtolError, ValueError):
     r"""A problem description (file or Python API) is wrong.

@@ -220,6 +220,9 @@ class CycleReliability:
         Where two methods disagree beyond their stated approximation.
     normal_unclipped : float, optional
         The first-order simulation's own value where ``normal`` is it clipped (None: not clipped).
+    locked_between : dict, optional
+        The samples the refinement found unable to assemble between grid positions, ``{sample
+        index: (status, position)}``, for :meth:`mechtol.analysis.lockup.Lockup.including`.
 
     Attributes
     ----------

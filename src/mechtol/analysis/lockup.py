@@ -197,20 +197,36 @@ class Lockup:
     locked : int
         The samples that lock.
     monte_carlo : float
-        ``locked / samples``, with ``monte_carlo_ci`` its 95 % Wilson interval.
+        ``locked / samples``.
+    monte_carlo_ci : tuple of float
+        Its 95 % Wilson interval.
     counts : dict of str to int
         The locking samples by the kind of their first failure (``no_assembly``, ``not_converged``,
         ``branch_jump``).
     worst_position : float or None
         The position at which most of the locking samples cannot assemble (None: none locks).
     first_order : float or None
-        P(smallest closure slack < 0) under the normal model, linearised at ``slack_position`` where
-        the nominal's smallest slack ``slack`` (of the dyad ``closure``) is; ``slack_sigma`` its
-        standard deviation. None where the mechanism is not a chain of dyads (``notes`` says why).
+        P(smallest closure slack < 0) under the normal model, linearised at ``slack_position``. None
+        where the mechanism is not a chain of dyads (``notes`` says why).
+    slack : float or None
+        The nominal's smallest closure slack over the sweep, min(a + b - d, d - abs(a - b)) of a dyad
+        of sides a, b closing a distance d.
+    slack_position : float or None
+        Where it is smallest.
+    slack_sigma : float or None
+        Its first-order standard deviation there.
+    closure : str or None
+        The dyad that has it.
     positions : ndarray
         Every position the samples were solved at: the sweep's and ``refined`` more near the dead points.
+    refined : int
+        How many of the positions the refinement near dead points added.
     notes : tuple of str
         What each estimate rests on, and where they disagree.
+    failures : ndarray, optional
+        Per position, the samples that fail there (internal: :meth:`including` adds to it).
+    kind : ndarray, optional
+        Per sample, the status of its first failure (0: it runs the whole sweep).
 
     Examples
     --------
