@@ -48,3 +48,20 @@ def figures(monkeypatch):
         if name.startswith("mechtol") and getattr(module, "save_figure", None) is original:
             monkeypatch.setattr(module, "save_figure", capture)
     return saved
+
+
+@pytest.fixture
+def fig41(problems):
+    """The thesis' Figure 4.1 four-bar (problems/fourbar_fig41.toml), loaded for this test alone: it
+    may change it."""
+    import mechtol
+
+    return mechtol.load(problems / "fourbar_fig41.toml")
+
+
+@pytest.fixture(scope="module")
+def fig41_module(problems):
+    """The same four-bar, one per test module, for tests that only read it (its graph compiled once)."""
+    import mechtol
+
+    return mechtol.load(problems / "fourbar_fig41.toml")

@@ -1,7 +1,14 @@
 """Independent references for the tests: mechanisms solved in closed form, with numpy only.
 
 Nothing here imports mechtol: these are the second methods the tests hold mechtol's CasADi graph,
-rootfinder, IPOPT and Monte Carlo against.
+rootfinder, IPOPT and Monte Carlo against. One copy of each, shared by every test that needs it
+(tests/model/reference_kinematics.py, the independent reader and solver of Pyslvs and PMKS
+sources, builds on :func:`circles`).
+
+The offset slider-crank (problems/slider_crank.toml; Shigley & Uicker, Theory of Machines and
+Mechanisms, the slider-crank's position analysis): the crank r2 at theta2 about the origin, the
+coupler r3 to the slider on the line y = e. The coupler climbs s = e - r2 sin theta2, so
+sin theta3 = s / r3 and the slider sits at x = r2 cos theta2 + sqrt(r3^2 - s^2).
 
 The Fig. 4.1 mechanism (thesis Figure 4.1 / A.1, dimensions of problems/fig41_reconstruction.md):
 O2 at the origin, O4 at (r1, 0), the crank pivot O6 at (-r5, 0). The crank r6 at theta6 ends at C;
@@ -73,3 +80,35 @@ def hessian_diagonal(f, x, h):
         e[i] = h[i] if np.ndim(h) else h
         out[i] = (np.asarray(f(x + e)) - 2 * f0 + np.asarray(f(x - e))) / e[i] ** 2
     return out
+
+
+def slider_crank_x(r2, r3, e, theta2):
+    """The offset slider-crank's slider position x = r2 cos theta2 + sqrt(r3^2 - (e - r2 sin theta2)^2)
+    (theta2 in radians; arrays broadcast)."""
+    return r2 * np.cos(theta2) + np.sqrt(r3**2 - (e - r2 * np.sin(theta2)) ** 2)
+
+
+def slider_crank(r2, r3, e, theta2):
+    """The offset slider-crank at theta2 (radians): x, theta3 (deg), and their derivatives in r2, r3
+    and e, by hand ({name: dx/dz}, {name: dtheta3/dz in deg per length}).
+
+    With s = e - r2 sin theta2 and w = sqrt(r3^2 - s^2) = r3 cos theta3: dx/dr2 = cos theta2 +
+    s sin theta2 / w, dx/dr3 = r3 / w, dx/de = -s / w; dtheta3/dz = d(s/r3)/dz / cos theta3.
+    """
+    s = e - r2 * math.sin(theta2)         # height the coupler has to climb
+    w = math.sqrt(r3**2 - s**2)           # its horizontal extent, r3 cos(theta3)
+    x = r2 * math.cos(theta2) + w
+    theta3 = math.asin(s / r3)
+    dx = {"r2": math.cos(theta2) + s * math.sin(theta2) / w, "r3": r3 / w, "e": -s / w}
+    dth = {"r2": -math.sin(theta2) / w, "r3": -s / (r3 * w), "e": 1.0 / w}
+    return x, math.degrees(theta3), dx, {k: math.degrees(v) for k, v in dth.items()}
+
+
+def circle_nearest(c1, r1, c2, r2, near):
+    """The intersection of the circles (c1, r1) and (c2, r2) nearest the point ``near``: a dyad closed
+    on the branch it was on (2-vectors)."""
+    points = [np.array(circles(c1[0], c1[1], r1, c2[0], c2[1], r2, side), dtype=float) for side in (1, -1)]
+    if not np.all(np.isfinite(points)):
+        raise ValueError(f"the circles about {c1} (radius {r1}) and {c2} (radius {r2}) do not meet")
+    return min(points, key=lambda p: np.linalg.norm(p - np.asarray(near, dtype=float)))
+

@@ -15,13 +15,14 @@ import mechtol
 from mechtol.analysis.ellipse import path_normal
 from mechtol.analysis.moments import implicit_derivatives
 from mechtol.solver.assembly import solution_of, sweep_of
+from support import import_graph
 
 SRC = Path(mechtol.__file__).resolve().parent
 
 
 @pytest.fixture(scope="module")
-def fourbar(problems):
-    return mechtol.load(problems / "fourbar_fig41.toml")
+def fourbar(fig41_module):
+    return fig41_module
 
 
 def test_the_script_of_the_issue(fourbar):
@@ -178,8 +179,8 @@ def test_path_normal():
     assert np.array_equal(path_normal(t[0]), u[0])
 
 
-def test_with_tolerances_copies_the_whole_model(problems):
-    m = mechtol.load(problems / "fourbar_fig41.toml")
+def test_with_tolerances_copies_the_whole_model(fig41):
+    m = fig41
     m.review_note = "a field Model does not know of"
     new = m.with_tolerances({"r1": 0.06})     # (a name that is not a parameter is refused: test_model_api)
     assert new.review_note == m.review_note and new.condition_limit == m.condition_limit
@@ -196,39 +197,8 @@ def test_results_are_frozen(fourbar):
         r.mc = None
 
 
-def _import_graph():
-    """module -> the package modules it imports (module level and inside functions alike).
-
-    ``from . import thesis`` is an edge to the submodule ``thesis``; ``from . import Target``
-    (a name the package's __init__ defines) an edge to the package itself.
-    """
-    mods = {}
-    for f in SRC.rglob("*.py"):
-        parts = f.relative_to(SRC.parent).with_suffix("").parts
-        mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = f
-    graph = {m: set() for m in mods}
-    for m, f in mods.items():
-        package = m if f.name == "__init__.py" else m.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(f.read_text())):
-            targets = []
-            if isinstance(node, ast.Import):
-                targets = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:
-                    up = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                    base = ".".join(up + ([base] if base else []))
-                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base for a in node.names]
-            for t in targets:
-                while t and t not in mods:
-                    t = t.rsplit(".", 1)[0] if "." in t else ""
-                if t and t != m:
-                    graph[m].add(t)
-    return graph, mods
-
-
 def test_the_import_graph_has_no_cycle():
-    graph, _ = _import_graph()
+    graph, _ = import_graph()
     state = {}
 
     def visit(m, path):
@@ -260,7 +230,7 @@ def _code_lines(text: str) -> int:
 
 def test_no_module_outgrows_its_name():
     # docs/architecture.md: no source module above about 600 lines of code (docstrings aside)
-    _, mods = _import_graph()
+    _, mods = import_graph()
     sizes = {m: _code_lines(f.read_text()) for m, f in mods.items()}
     assert max(sizes.values()) <= 600, sorted(sizes.items(), key=lambda kv: -kv[1])[:3]
 

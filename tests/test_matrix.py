@@ -244,7 +244,6 @@ def check_monte_carlo(kind, tmp):
 
 
 def check_second_order(kind, tmp):
-    model = model_of(kind, tmp)
     sol = solved(kind, tmp)
     so = mechtol.second_order(sol)
     out = KINDS[kind]["output"]

@@ -2,11 +2,13 @@
 limits stated before they are hit. Each case is one the issue reports, tried as a user would."""
 
 import logging
+import math
 import re
 import warnings
 
 import numpy as np
 import pytest
+from scipy import special
 
 import mechtol
 from mechtol.cli import _common, main
@@ -88,9 +90,16 @@ def test_a_non_finite_output_in_a_batch_is_a_failed_sample(problems):
     # 79.616, sigma 0.034): the others are failures, counted, and no NaN reaches the statistics
     text = (problems / "slider_crank.toml").read_text().replace(
         'theta3 = { expr = "theta3", unit = "deg" }', 'root = "sqrt(x - 79.6)"', 1)
-    mc = mechtol.monte_carlo(mechtol.solve(mechtol.loads(text)), samples=4000, seed=3)
+    sol = mechtol.solve(mechtol.loads(text))
+    mc = mechtol.monte_carlo(sol, samples=4000, seed=3)
     failed = sum(mc.failed.values())
-    assert 0.2 * mc.samples < failed < 0.5 * mc.samples     # P(x < 79.6) = Phi(-0.016/0.034) = 0.32
+    # the share that fails is P(x < 79.6) = Phi((79.6 - x0) / sigma_x), x nearly linear over its
+    # tolerances (the DLM's sigma_x): within 4 binomial standard errors, and 0.01 for the curvature
+    s = mechtol.sensitivity(sol)
+    k = s.output_names.index("x")
+    p = float(special.ndtr((79.6 - sol.outputs["x"]) / s.rss[k]))
+    assert 0.25 < p < 0.4
+    assert abs(failed / mc.samples - p) < 4 * math.sqrt(p * (1 - p) / mc.samples) + 0.01, (failed, p)
     assert mc.solved + failed == mc.samples
     assert np.all(np.isfinite(mc.mean)) and np.all(np.isfinite(mc.std))
 

@@ -4,7 +4,9 @@ import re
 import shlex
 from pathlib import Path
 
+import numpy as np
 
+import mechtol
 from mechtol.cli import main
 
 TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
@@ -19,7 +21,7 @@ def _normal(line: str) -> str:
     return " ".join(line.split())
 
 
-def test_tutorial_runs_and_shows_what_mechtol_prints(tmp_path, monkeypatch, capsys):
+def test_tutorial_runs_and_shows_what_mechtol_prints(tmp_path, monkeypatch, capsys, figures):
     monkeypatch.chdir(tmp_path)
     blocks = _blocks()
     ran, last = 0, None
@@ -46,3 +48,8 @@ def test_tutorial_runs_and_shows_what_mechtol_prints(tmp_path, monkeypatch, caps
             exec(compile(text, "tutorial", "exec"), {})
     assert ran == 7
     assert (tmp_path / "band.png").stat().st_size > 0 and (tmp_path / "report" / "report.html").exists()
+    # the band the tutorial draws is the crank-rocker's error band (read back from the figure)
+    (band_figure,) = [fig for fig, path in figures if path.name == "band.png"]
+    band = mechtol.error_band(mechtol.sweep(mechtol.load(tmp_path / "crank_rocker.toml")))
+    line = band_figure.axes[0].lines[0]
+    assert np.allclose(line.get_xdata(), band.values) and np.allclose(line.get_ydata(), band.normal_error, rtol=1e-12)

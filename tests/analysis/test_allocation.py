@@ -111,8 +111,8 @@ def test_worst_case_verified_by_vertices(problems):
     assert v.nonlinear_worst <= 0.1 * (1 + 1e-9)
 
 
-def test_model_with_tolerances_keeps_everything_else(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_model_with_tolerances_keeps_everything_else(fig41):
+    model = fig41
     new = model.with_tolerances({"r1": 0.01})
     assert new.parameters["r1"].tol == 0.01 and new.parameters["r1"].sigma == pytest.approx(0.01 / 3)
     assert new.parameters["r2"] == model.parameters["r2"]
@@ -152,7 +152,7 @@ def test_cli_allocate(capsys, problems):
     assert code == 2 and "no parameter has a cost model" in capsys.readouterr().err
 
 
-def test_reallocation_and_verification_are_one_decision(problems, capsys):
+def test_reallocation_and_verification_are_one_decision(problems, capsys, fig41):
     # issue 25: `allocate --iterations 3 --verify` (the README's example) ended with its own check
     # FAILED, the re-allocation's test and the verification drawing other samples. Now the
     # re-allocation checks with verify()'s test and samples: the final tolerances pass, and
@@ -161,7 +161,7 @@ def test_reallocation_and_verification_are_one_decision(problems, capsys):
 
     from mechtol.cli import main
 
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     r = allocate(model, iterations=3, samples=20_000, seed=0)
     assert r.verified is True and r.unverified is None
     again = verify(model, r, samples=20_000, seed=0)["path"]

@@ -11,8 +11,8 @@ from mechtol.analysis.ellipse import ellipse
 
 
 @pytest.fixture(scope="module")
-def band(problems):
-    return error_band(mechtol.load(problems / "fourbar_fig41.toml"), "theta6")
+def band(fig41_module):
+    return error_band(fig41_module, "theta6")
 
 
 def test_band_is_the_ellipse_construction_at_every_position(band):
@@ -52,11 +52,11 @@ def test_monte_carlo_check(band):
     assert np.all(np.abs(check.normal_error - band.normal_error[[0, 50]]) < 4 * se)
 
 
-def test_worst_case_normal_is_the_vertices_largest_normal_deviation(problems):
+def test_worst_case_normal_is_the_vertices_largest_normal_deviation(fig41):
     # the linear worst case of u^T dP over the tolerance box sits at the vertex whose signs are
     # those of u^T S; the nonlinear deviation there differs from it by a second-order gap (a few
     # per cent at +-0.03 cm: the four-bar is that nonlinear), which halving every tolerance quarters
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     gaps = []
     for scale in (1.0, 0.5):
         m = model.with_tolerances({n: 0.03 * scale for n in ("r1", "r2", "r3", "r4")})

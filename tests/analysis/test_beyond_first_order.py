@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 import mechtol
-from closed_forms import FIG41_NAMES, fig41_point, hessian_diagonal
+from references import FIG41_NAMES, fig41_point, hessian_diagonal
 from mechtol.analysis.ellipse import contour_yield
 from mechtol.analysis.moments import second_order
 from mechtol.analysis.montecarlo import monte_carlo, sample
@@ -189,7 +189,7 @@ def test_second_order_through_the_rootfinder():
 def test_second_order_on_the_fourbar_all_ten(problems):
     # issue 7: fourbar_fig41 with all ten lengths toleranced. The mean shift of P is
     # (1/2) sum_i d2P/dx_i^2 sigma_i^2 for independent normals: here its Hessian comes from the
-    # mechanism solved by circle intersections (tests/closed_forms.py) and central differences,
+    # mechanism solved by circle intersections (tests/references.py) and central differences,
     # not from CasADi; then a Monte Carlo large enough to resolve the shift of P.y
     model = mechtol.load(problems / "fourbar_fig41_all10.toml")
     x0 = np.array([model.parameters[n].nominal for n in FIG41_NAMES])
@@ -235,9 +235,9 @@ def test_importance_sampling_of_a_linear_tail():
         assert r.standard_error < 0.05 * r.probability
 
 
-def test_importance_sampling_of_ellipse_contours_on_a_linear_twin(problems):
+def test_importance_sampling_of_ellipse_contours_on_a_linear_twin(fig41):
     # the estimator fig4.5 uses, on a linear twin of the four-bar (same S): the chi-square tail exactly
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     S = mechtol.sensitivity(mechtol.solve(model)).S[:, :4]
     twin = mechtol.Model("linear twin")
     for k in range(4):

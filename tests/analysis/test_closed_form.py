@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import mechtol
+from references import slider_crank
 
 
 @pytest.fixture(scope="module")
@@ -18,16 +19,8 @@ def stack(problems):
     return mechtol.load(problems / "linear_stack.toml")
 
 
-def slider_exact(r2, r3, e, theta2):
-    """Position and sensitivities of the offset slider-crank (problems/slider_crank.toml)."""
-    s = e - r2 * math.sin(theta2)         # height the coupler has to climb
-    w = math.sqrt(r3**2 - s**2)           # its horizontal extent, r3 cos(theta3)
-    x = r2 * math.cos(theta2) + w
-    theta3 = math.asin(s / r3)
-    dx = {"r2": math.cos(theta2) + s * math.sin(theta2) / w, "r3": r3 / w, "e": -s / w}
-    # d(theta3)/dz = d(s/r3)/dz / cos(theta3); radians per mm, reported in deg per mm
-    dth = {"r2": -math.sin(theta2) / w, "r3": -s / (r3 * w), "e": 1.0 / w}
-    return x, math.degrees(theta3), dx, {k: math.degrees(v) for k, v in dth.items()}
+#: position and sensitivities of the offset slider-crank (problems/slider_crank.toml), by hand
+slider_exact = slider_crank
 
 
 @pytest.mark.parametrize("theta2", [0.0, 60.0, 135.0, 250.0, 330.0])

@@ -12,12 +12,14 @@ import math
 
 import numpy as np
 import pytest
-from scipy import integrate, special
+from scipy import integrate, special, stats
 
 import mechtol
 from mechtol.analysis.cycle import cycle_reliability, process
+from mechtol.analysis.montecarlo import sample
 from mechtol.cli import main
 from mechtol.errors import ArgumentError, MechtolError
+from mechtol.solver.batch import OK, solve_many
 
 SIGMA = 0.1          # the pivot's sigma (tol 0.3, a 3-sigma process)
 
@@ -107,7 +109,10 @@ def test_a_peak_between_grid_positions_is_found(start):
     exact = float(special.ndtr(-0.03 / (2 ** 0.5 * 0.01)))
     se = math.sqrt(exact * (1 - exact) / N)
     assert abs(r.monte_carlo - exact) < 4 * se, (r.monte_carlo, exact, r.refinement)
-    assert r.refinement["added"] > 0 if start else True
+    if start:       # the peak between grid positions: only the refinement finds its samples
+        assert r.refinement["added"] > 0
+    else:           # the peak on a grid position: the grid sees every sample that leaves
+        assert r.refinement["added"] == 0
 
 
 def test_failing_to_assemble_somewhere_in_the_cycle_is_a_reject():
@@ -131,8 +136,8 @@ def test_failing_to_assemble_somewhere_in_the_cycle_is_a_reject():
 
 
 @pytest.fixture(scope="module")
-def fig41(problems):
-    return mechtol.load(problems / "fourbar_fig41.toml")
+def fig41(fig41_module):
+    return fig41_module
 
 
 def test_the_fig41_cycle_by_monte_carlo_and_the_gaussian_process(fig41):
@@ -151,6 +156,24 @@ def test_the_fig41_cycle_by_monte_carlo_and_the_gaussian_process(fig41):
     assert 3 * r.sigma[0::2] == pytest.approx(band.normal_error, rel=1e-10)
     assert r.monte_carlo_first_passage[-1] <= r.monte_carlo
     assert np.all(np.diff(r.monte_carlo_first_passage) >= 0)
+    # the pointwise and first-passage shares are counts of the same samples, recounted here over the
+    # first 20 positions: each sample solved at each position, its path-normal deviation against 0.05
+    assert r.refinement["added"] == 0
+    X = sample(fig41, n, 1)
+    c = fig41.compiled
+    idx = [c.index("outputs", o) for o in ("P.x", "P.y")]
+    out = np.zeros((20, n), dtype=bool)
+    for k in range(20):
+        sol = sw.solution(k)
+        res = solve_many(sol, X)
+        assert np.all(res.status == OK)
+        dev = (res.y[idx] - sol.y[idx][:, None]) / c.y_scale[idx][:, None]
+        out[k] = np.abs(band.normal[k] @ dev) > 0.05
+    assert np.array_equal(np.round(r.monte_carlo_pointwise[:20] * n), out.sum(axis=1))
+    assert np.array_equal(np.round(r.monte_carlo_first_passage[:20] * n), np.cumsum(out, axis=0).astype(bool).sum(axis=1))
+    # and at each position the share outside is the first-order one within 4 binomial standard errors
+    p = r.pointwise[0::2][:20]
+    assert np.all(np.abs(out.mean(axis=1) - p) <= 4 * np.sqrt(p * (1 - p) / n) + 1e-4)
 
 
 def test_the_rate_of_the_error_is_its_derivative_along_the_cycle(fig41):
@@ -189,6 +212,10 @@ def test_sweep_limit_on_the_command_line(problems, capsys):
         assert key in record
     assert record["limit"] == 0.05 and 0 < record["monte_carlo"] < 0.01
     assert record["monte_carlo_ci"][0] <= record["monte_carlo"] <= record["monte_carlo_ci"][1]
+    # the interval is Wilson's 95 % score interval of the count (scipy's, independently)
+    k = round(record["monte_carlo"] * record["samples"])
+    wilson = stats.binomtest(k, record["samples"]).proportion_ci(0.95, method="wilson")
+    assert record["samples"] == 4000 and record["monte_carlo_ci"] == pytest.approx([wilson.low, wilson.high], rel=1e-12)
     assert set(record["methods"]) == {"monte_carlo", "normal", "upcrossing", "upcrossing_bound", "pointwise_max"}
     main(["sweep", str(problems / "fourbar_fig41.toml"), "--limit", "P=0.05"])
     text = capsys.readouterr().out

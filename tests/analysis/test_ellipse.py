@@ -97,9 +97,11 @@ def test_an_ellipse_refuses_what_has_no_ellipse():
     from mechtol.errors import ArgumentError
     e = mechtol.Ellipse([2.0, 1.0], [[0.01, 0.0], [0.0, 0.04]])        # lists are taken as arrays
     assert e.Vxy == 0.0 and e.sigma_level([2.3, 1.0]) == pytest.approx(3.0, rel=1e-12)
-    for centre, cov in (([1.0], [[1.0, 0.0], [0.0, 1.0]]), ([0.0, 0.0], [[1.0, 2.0], [2.0, 1.0]]),
-                        ([0.0, float("nan")], [[1.0, 0.0], [0.0, 1.0]]), ([0.0, 0.0], [[1.0, 0.5], [0.0, 1.0]])):
-        with pytest.raises(ArgumentError):
+    for centre, cov, why in (([1.0], [[1.0, 0.0], [0.0, 1.0]], r"finite centre of 2.*shapes \(1,\)"),
+                             ([0.0, 0.0], [[1.0, 2.0], [2.0, 1.0]], "positive semi-definite"),
+                             ([0.0, float("nan")], [[1.0, 0.0], [0.0, 1.0]], "finite centre"),
+                             ([0.0, 0.0], [[1.0, 0.5], [0.0, 1.0]], "symmetric")):
+        with pytest.raises(ArgumentError, match=why):
             mechtol.Ellipse(centre, cov)
     line = mechtol.Ellipse([0.0, 0.0], [[1.0, 1.0], [1.0, 1.0]])
     for call in (lambda: line.sigma_level([1.0, 0.0]), lambda: line.inside([[1.0, 0.0]], 3.0)):

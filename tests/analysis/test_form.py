@@ -17,6 +17,7 @@ import mechtol
 import mechtol.solver.batch
 from mechtol.analysis.form import _form_nlp, breitung, hohenbichler, series_probability, tvedt, union_probability
 from mechtol.model.distributions import to_parameters
+from references import FIG41_NAMES, fig41_point, slider_crank_x
 
 # problems/toggle_press.toml: r2, r3, e (mm) and the crank's angular error dtheta (deg), normal, sigma tol/3
 NOMINAL = np.array([20.0, 70.0, 0.0, 0.0])
@@ -27,8 +28,7 @@ def ram(u):
     """The ram's position x (mm) at the dead centre, theta2 = 0, for standard normals u (4 x N or 4):
     x = r2 cos(dtheta) + sqrt(r3^2 - (e - r2 sin dtheta)^2), the loop closed by hand."""
     r2, r3, e, dtheta = (NOMINAL + SIGMA * np.moveaxis(np.asarray(u, dtype=float), 0, -1)).T
-    t = np.radians(dtheta)
-    return r2 * np.cos(t) + np.sqrt(r3**2 - (e - r2 * np.sin(t)) ** 2)
+    return slider_crank_x(r2, r3, e, np.radians(dtheta))
 
 
 def ram_gradient(u):
@@ -121,10 +121,10 @@ def test_the_disagreement_rule():
     assert [d["method"] for d in disagreements({"form": 100.0}, (0.0, 0.0, 36.9))] == ["form"]
 
 
-def test_a_single_design_point_is_the_search_from_the_linear_estimate(problems):
+def test_a_single_design_point_is_the_search_from_the_linear_estimate(fig41):
     # the four-bar's P.y at a limit 0.1 cm below nominal: one design point, the one IPOPT finds from the
     # DLM's linear estimate alone (what FORM did before the multi-start search): FORM is unchanged
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     sol = mechtol.solve(model)
     limit = sol.outputs["P.y"] - 0.1
     dp = mechtol.design_points(sol, "P.y", limit)
@@ -140,6 +140,34 @@ def test_a_single_design_point_is_the_search_from_the_linear_estimate(problems):
     assert solver.stats()["return_status"] == "Solve_Succeeded"
     assert dp.points[0].u == pytest.approx(z[:n], abs=1e-8)
     assert dp.form == pytest.approx(stats.norm.sf(np.linalg.norm(z[:n])), rel=1e-9)
+    # and, independently of mechtol's graph and NLP: the same design point of the closed-form four-bar
+    # (tests/references.py, circle intersections), min |u|^2 s.t. P.y(x0 + sigma u) = limit, by the
+    # Hasofer-Lind-Rackwitz-Fiessler iteration u <- (grad g . u - g) grad g / |grad g|^2 with central
+    # differences (step 1e-5: an error of h^2/6 of the third derivative, ~1e-11) until it stops moving
+    names = [c.parameter_names[j] for j in c.varied]
+    x0 = np.array([model.parameters[name].nominal for name in FIG41_NAMES])
+    sd = np.array([model.parameters[name].sigma for name in names])
+    at = [FIG41_NAMES.index(name) for name in names]
+
+    def p_y(u):
+        x = x0.copy()
+        x[at] += sd * u
+        return float(fig41_point(x, math.radians(120.0))[1])
+
+    u = u0.copy()
+    for _ in range(100):
+        g = p_y(u) - limit
+        grad = np.array([(p_y(u + 1e-5 * e) - p_y(u - 1e-5 * e)) / 2e-5 for e in np.eye(len(u))])
+        step = (grad @ u - g) / (grad @ grad) * grad - u
+        u += step
+        if np.linalg.norm(step) < 1e-9:
+            break
+    # (the iteration settles to the noise of its differenced gradient, a few 1e-8)
+    assert np.linalg.norm(step) < 1e-7 and abs(p_y(u) - limit) < 1e-12
+    assert dp.points[0].u == pytest.approx(u, abs=1e-6)
+    assert dp.points[0].beta == pytest.approx(np.linalg.norm(u), rel=1e-7)
+    # mechtol's design point lies on the closed form's limit surface, to round-off
+    assert abs(p_y(dp.points[0].u) - limit) < 1e-12
 
 
 def test_a_linear_limit_has_its_exact_beta():

@@ -44,11 +44,11 @@ def test_sensitivity_matches_central_differences(case):
         assert s.dU_dX[:, j] == pytest.approx(du, rel=1e-6, abs=1e-6), name
 
 
-def test_sensitivity_along_a_sweep_is_the_single_position_one(problems):
+def test_sensitivity_along_a_sweep_is_the_single_position_one(fig41):
     # the batched path (bands, allocation) must be the same DLM as sensitivity() position by position
     from mechtol.analysis.dlm import sensitivity_along
 
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     sw = mechtol.sweep(model, "theta6", np.linspace(0.0, 350.0, 8))
     for k, s in enumerate(sensitivity_along(sw)):
         one = mechtol.sensitivity(sw.solution(k))

@@ -30,9 +30,9 @@ def test_mean_and_covariance_against_dlm(problems):
     assert mc.solved == N and sum(mc.failed.values()) == 0
 
 
-def test_fourbar_covariance_against_dlm(problems):
+def test_fourbar_covariance_against_dlm(fig41):
     # near-linear at theta6 = 120 deg (tolerances 0.03 cm on links of 2-9 cm)
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     sol = mechtol.solve(model)
     V = mechtol.sensitivity(sol).covariance
     mc = monte_carlo(model, samples=N, seed=11, reference=sol)
@@ -46,18 +46,22 @@ def test_sampled_distributions(stack):
     X = sample(stack, N, seed=3)
     c = stack.compiled
     p = stack.parameters
-    for name, expected_sd in [("housing", 0.10 / 3), ("a", 0.02), ("b", 0.05 / math.sqrt(3)),
-                              ("c", 0.04 / math.sqrt(6))]:
+    # each distribution's mean (its nominal: all four are symmetric) and standard deviation, within 4
+    # standard errors: sd / sqrt(N) for the mean, sd sqrt((kurtosis - 1) / 4N) for the sd (kurtosis 3
+    # normal, 1.8 uniform, 2.4 triangular)
+    for name, expected_sd, kurtosis in [("housing", 0.10 / 3, 3.0), ("a", 0.02, 3.0),
+                                        ("b", 0.05 / math.sqrt(3), 1.8), ("c", 0.04 / math.sqrt(6), 2.4)]:
         x = X[c.parameter_names.index(name)]
-        assert abs(x.std() - expected_sd) < 4 * expected_sd * math.sqrt(2 / N) * 1.2
+        assert abs(x.mean() - p[name].nominal) < 4 * expected_sd / math.sqrt(N), name
+        assert abs(x.std() - expected_sd) < 4 * expected_sd * math.sqrt((kurtosis - 1) / (4 * N)), name
     b = X[c.parameter_names.index("b")]
     assert b.min() >= p["b"].nominal - 0.05 and b.max() <= p["b"].nominal + 0.05     # bounded support
     c_ = X[c.parameter_names.index("c")]
     assert c_.min() >= p["c"].nominal - 0.04 and c_.max() <= p["c"].nominal + 0.04
 
 
-def test_same_seed_same_numbers_whatever_the_chunking(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_same_seed_same_numbers_whatever_the_chunking(fig41):
+    model = fig41
     a = monte_carlo(model, samples=3 * BLOCK + 17, seed=5, keep_samples=True)
     b = monte_carlo(model, samples=3 * BLOCK + 17, seed=5, keep_samples=True)
     assert np.array_equal(a.values, b.values)
@@ -103,8 +107,8 @@ def test_non_assembling_samples_are_counted_not_returned(problems):
     assert 0 < np.count_nonzero(~result.ok) and np.all(np.isnan(result.y[:, ~result.ok]))
 
 
-def test_retry_off_reports_the_first_pass_kinds(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_retry_off_reports_the_first_pass_kinds(fig41):
+    model = fig41
     ref = mechtol.solve(model)
     X = np.repeat(ref.X[:, None], 200, axis=1)
     X[:4] += np.random.default_rng(0).normal(0, 1.0, (4, 200))     # wildly off: many fail

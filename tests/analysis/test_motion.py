@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 import mechtol
-from closed_forms import hessian_diagonal
+from references import hessian_diagonal
 from mechtol.cli import main
 from mechtol.errors import ProblemError
+from mechtol.solver.batch import solve_many
 
 W = 10.0          # problems/slider_crank_motion.toml: the crank's steady speed, rad/s
 
@@ -260,3 +261,14 @@ def test_a_clearance_is_frozen_in_the_motion(problems):
     m = mechtol.loads(text)
     sol = mechtol.solve(m)
     assert sol.outputs["v"] == pytest.approx(closed_form(20.0, 70.0, 10.0, 60.0)[0], rel=1e-9)
+    # at a clearance vector that is not zero, (0.01, 0.02) mm: the loop r2 - v + r3 - x - e = 0 with v
+    # fixed is a slider-crank of offset e + v_y, whose slider is shifted by -v_x (which moves no speed)
+    c = m.compiled
+    X = sol.X.copy()
+    X[c.parameter_names.index("crank_pin.x")], X[c.parameter_names.index("crank_pin.y")] = 0.01, 0.02
+    res = solve_many(sol, X[:, None])
+    assert res.ok[0]
+    k = c.index("outputs", "v")
+    v = res.y[k, 0] / c.y_scale[k]
+    assert v == pytest.approx(closed_form(20.0, 70.0, 10.02, 60.0)[0], rel=1e-9)
+    assert abs(v - sol.outputs["v"]) > 1e-4 * abs(v)          # the clearance moves the speed

@@ -83,10 +83,10 @@ def test_the_intervals_cover_at_their_level_and_are_as_wide_as_the_spread_over_s
     assert runs[0].replicates == 8 and runs[0].confidence == 0.95 and runs[0].samples == 256
 
 
-def test_fourbar_indices_match_the_dlm(problems):
+def test_fourbar_indices_match_the_dlm(fig41):
     # thesis Fig 4.1 at theta6 = 120: nearly linear at +-0.03 cm, so the Sobol indices of P.x, P.y
     # agree with the DLM contributions (within 0.02 of each, the bootstrap's own width)
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     r = sobol(mechtol.solve(model, at={"theta6": 120}), samples=4096, seed=4)
     assert np.abs(r.first - r.dlm).max() < 0.02 and np.abs(r.total - r.dlm).max() < 0.02
     assert r.flagged == ()
@@ -108,8 +108,8 @@ def test_failed_rows_are_dropped_and_counted(problems):
     assert r.samples == 512 and r.samples + r.dropped == 1024
 
 
-def test_sobol_refuses_what_it_cannot_do(problems):
-    sol = mechtol.solve(mechtol.load(problems / "fourbar_fig41.toml"))
+def test_sobol_refuses_what_it_cannot_do(fig41):
+    sol = mechtol.solve(fig41)
     with pytest.raises(ArgumentError, match="power of two"):
         sobol(sol, samples=1000)
     m = mechtol.Model("correlated")

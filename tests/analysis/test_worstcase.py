@@ -7,7 +7,7 @@ import pytest
 import scipy.optimize
 
 import mechtol
-from closed_forms import FIG41_NAMES, fig41_point
+from references import FIG41_NAMES, fig41_point
 from mechtol.analysis.worstcase import optimize, vertices
 from mechtol.errors import MechtolError
 
@@ -36,7 +36,7 @@ def test_optimum_is_the_best_vertex(fourbar):
 
 def test_optimum_against_an_independent_optimum(fourbar):
     # the largest |P - P0| over the tolerance box, found a second way: scipy's L-BFGS-B on the
-    # mechanism solved by circle intersections (tests/closed_forms.py), from the nominal and seven
+    # mechanism solved by circle intersections (tests/references.py), from the nominal and seven
     # seeded random starts; no CasADi, no IPOPT, no vertex list. It catches an optimize() that
     # returns the best of its starts without optimizing, or stops at a local optimum
     names = FIG41_NAMES
@@ -61,8 +61,8 @@ def test_optimum_against_an_independent_optimum(fourbar):
     assert opt.deviation == pytest.approx(fig41_point(at, theta6) - p0, abs=1e-10)
 
 
-def test_direction_objectives(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_direction_objectives(fig41):
+    model = fig41
     v = vertices(model)
     for d in ([1.0, 0.0], [0.0, -1.0], [1.0, 1.0]):
         opt = optimize(model, outputs=POINT, objective="direction", direction=d)
@@ -99,8 +99,8 @@ def test_nothing_toleranced(problems):
         vertices(model)
 
 
-def test_nlp_is_built_once(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_nlp_is_built_once(fig41):
+    model = fig41
     optimize(model)
     solvers = {k: v for k, v in model.compiled.cache.items() if k[0] == "worst_case"}
     optimize(model, at={"theta6": 200})

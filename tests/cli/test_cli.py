@@ -11,6 +11,7 @@ import mechtol
 from mechtol.cli import main
 from mechtol.present.render import fmt
 from mechtol.reproduce import thesis
+from references import slider_crank, slider_crank_x
 
 
 def run(capsys, *argv):
@@ -47,6 +48,10 @@ def test_solve_json(capsys, problems):
     data = json.loads(out)
     assert code == 0 and set(data) == {"problem", "at", "unknowns", "outputs"}
     assert data["at"] == {"theta2": 60.0}
+    # the offset slider-crank at the declared 60 deg (r2 20, r3 70, e 10 mm), closed form
+    x, theta3, _, _ = slider_crank(20.0, 70.0, 10.0, math.radians(60.0))
+    assert data["outputs"] == pytest.approx({"x": x, "theta3": theta3}, rel=1e-10)
+    assert data["unknowns"] == pytest.approx({"x": x, "theta3": theta3}, rel=1e-10)
 
 
 def test_at_is_in_declared_units(capsys, problems):
@@ -183,6 +188,11 @@ def test_analyze_one_method(capsys, problems):
     data = json.loads(out)
     assert code == 0 and data["mc"] is None and data["optimize"] is None and data["vertex"] is not None
     assert data["ellipse"] is None          # no vector output: no point
+    # the vertices' range of x: the 8 corners of r2 +-0.05, r3 +-0.1, e +-0.05 through the closed form
+    corners = [slider_crank_x(20.0 + a, 70.0 + b, 10.0 + c, math.radians(60.0))
+               for a in (-0.05, 0.05) for b in (-0.1, 0.1) for c in (-0.05, 0.05)]
+    x0 = slider_crank_x(20.0, 70.0, 10.0, math.radians(60.0))
+    assert data["vertex"]["x"] == pytest.approx([min(corners) - x0, max(corners) - x0], rel=1e-9)
 
 
 def test_analyze_human(capsys, problems):
@@ -255,8 +265,8 @@ def test_a_negative_seed_is_a_usage_error(capsys, problems):
     assert exit_.value.code == 2 and "a seed is 0 or more, got -1" in capsys.readouterr().err
 
 
-def test_the_api_refuses_a_negative_seed_in_its_own_words(problems):
-    solution = mechtol.solve(mechtol.load(problems / "fourbar_fig41.toml"))
+def test_the_api_refuses_a_negative_seed_in_its_own_words(fig41):
+    solution = mechtol.solve(fig41)
     with pytest.raises(mechtol.ArgumentError, match="a seed is an integer 0 or more"):
         mechtol.monte_carlo(solution, samples=100, seed=-1)
 

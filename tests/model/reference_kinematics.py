@@ -40,6 +40,7 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+from references import circle_nearest
 
 GROUND = "ground"
 # PMKS's spellings of the ground (CreateLinkAndPositionDetails), and Pyslvs' "ground"
@@ -143,14 +144,8 @@ def mirrored(joints: list[Joint]) -> list[Joint]:
 
 # ------------------------------------------------------------------- closed forms for single dyads
 
-def circle_intersection(c1, r1, c2, r2, near):
-    """The intersection of the circles (c1, r1) and (c2, r2) nearest ``near``: a dyad's closed form."""
-    d = np.linalg.norm(c2 - c1)
-    a = (r1**2 - r2**2 + d**2) / (2 * d)
-    h = math.sqrt(r1**2 - a**2)
-    e = (c2 - c1) / d
-    n = np.array([-e[1], e[0]])
-    return min((c1 + a * e + s * h * n for s in (1, -1)), key=lambda p: np.linalg.norm(p - near))
+#: the intersection of two circles nearest a point: tests/references.py's, the one copy
+circle_intersection = circle_nearest
 
 
 def rigid_point(p, q, drawn_p, drawn_q, drawn_r):

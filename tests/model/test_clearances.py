@@ -21,6 +21,7 @@ from mechtol.analysis.montecarlo import sample
 from mechtol.cli import main
 from mechtol.errors import MechtolError, ProblemError
 from mechtol.model import clearances
+from references import slider_crank_x
 
 THETA2 = math.radians(60.0)
 R2, R3, E = 20.0, 70.0, 10.0
@@ -32,7 +33,7 @@ C2 = C_MEAN**2 + 2 * (D_TOL / 3) ** 2 / 4     # E[c^2] = E[c]^2 + Var(c), Var(c)
 
 def slider_x(r2, r3, e, vx=0.0, vy=0.0, theta2=THETA2):
     """The slider's position, closed form (the coupler starts at the bore, P - v)."""
-    return r2 * np.cos(theta2) - vx + np.sqrt(r3**2 - (e - r2 * np.sin(theta2) + vy) ** 2)
+    return slider_crank_x(r2, r3, e + vy, theta2) - vx
 
 
 def theta3(r2=R2, r3=R3, e=E, theta2=THETA2):
@@ -362,10 +363,10 @@ def study():
     return clearance_study()
 
 
-def test_study_without_pins_is_figure_4_1(study, problems):
+def test_study_without_pins_is_figure_4_1(study, fig41):
     # closing the pins gives the Figure 4.1 mechanism exactly, and its DLM box is fig4.2's
     assert study["closed_pins_match_plain_model"] < 1e-12
-    plain = mechtol.sensitivity(mechtol.solve(mechtol.load(problems / "fourbar_fig41.toml"), at={"theta6": 120}))
+    plain = mechtol.sensitivity(mechtol.solve(fig41, at={"theta6": 120}))
     assert study["point"]["without"]["dlm_box"] == pytest.approx(plain.worst_case[:2].tolist(), rel=1e-12)
 
 

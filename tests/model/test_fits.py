@@ -45,6 +45,22 @@ def test_a_skewed_sample_is_recovered_within_its_interval(family, draw):
     assert lo <= truth(usl) <= hi
 
 
+def test_the_bootstrap_interval_of_cp_has_the_chi_square_width():
+    # a normal fit of n values: each parametric resample's Cp is Cp_hat sigma_hat / s*, and n s*^2 /
+    # sigma_hat^2 is chi-square with n - 1 degrees of freedom (maximum likelihood, ddof 0), so the 95 %
+    # percentile interval is Cp_hat [sqrt(n / chi2_0.975), sqrt(n / chi2_0.025)]. 1000 resamples put
+    # each end within about 2 % of it (the 2.5 % quantile of 1000 draws: +-0.5 % in probability); 4 %
+    # allows twice that. The whole range of the resamples would be about 1.4 times as wide.
+    n = 80
+    x = np.random.default_rng(21).normal(10.0, 0.1, n)
+    f = fits.fit(x, "x", family="normal")
+    lsl, usl = 9.7, 10.3
+    cp = (usl - lsl) / (6 * f.std)
+    lo, hi = fits.bootstrap(f, lsl, usl, confidence=0.95, resamples=1000, seed=5)["cp"]
+    assert lo == pytest.approx(cp * math.sqrt(n / stats.chi2.ppf(0.975, n - 1)), rel=0.04)
+    assert hi == pytest.approx(cp * math.sqrt(n / stats.chi2.ppf(0.025, n - 1)), rel=0.04)
+
+
 def test_the_quantiles_are_scipys():
     # the closed-form quantile maps (numpy and CasADi) against scipy.stats' ppf of the fitted families
     import casadi

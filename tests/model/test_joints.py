@@ -22,7 +22,7 @@ from mechtol.model.problem import problem_text
 sys.path.insert(0, str(Path(__file__).resolve().parent / "data"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pyslvs_examples import EXAMPLES  # noqa: E402
-from reference_kinematics import circle_intersection, rigid_point  # noqa: E402
+from reference_kinematics import circle_intersection, read_pyslvs, rigid_point  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -95,10 +95,10 @@ def test_problems_jansen_runs_through_analyze_and_sweep(problems, capsys):
 def test_a_watt_six_bar_against_circle_intersections():
     # Pyslvs' "Watt I": a four-bar J0-J1-J3-J6 (L1, the ternary L2 and L5) and a second loop through
     # J2 (on L2), J4 and J5 (on L5); solved here by circle intersections, branch by continuity
+    # (the drawing read by the tests' own reader, tests/model/reference_kinematics.py, not the importer's)
     expr, inputs = EXAMPLES["Watt I"]
-    entries = parse_pyslvs(expr)
-    model = mechtol.loads(problem_text(problem_tables(entries, inputs, name="Watt I")))
-    P = {f"J{k}": np.array(e.at) for k, e in enumerate(entries)}
+    model = mechtol.loads(problem_text(problem_tables(parse_pyslvs(expr), inputs, name="Watt I")))
+    P = {f"J{k}": np.array(j.at) for k, j in enumerate(read_pyslvs(expr))}
     crank = np.linalg.norm(P["J1"] - P["J0"])
     drawn = math.degrees(math.atan2(*(P["J1"] - P["J0"])[::-1]))
     values = drawn + np.linspace(0, 350, 36)
@@ -124,7 +124,13 @@ def test_every_pyslvs_example_imports_and_assembles(name):
     expr, inputs = EXAMPLES[name]
     model = mechtol.loads(problem_text(problem_tables(parse_pyslvs(expr), inputs, name=name)))
     assert model.derivation.mobility == len(inputs)
-    mechtol.solve(model)
+    # at its drawing every joint is where the expression puts it (read by the tests' own reader), to
+    # Newton's scaled residual of 1e-9 on lengths of up to a few hundred: 5e-7; the positions away
+    # from the drawing: tests/model/test_import_positions.py
+    sol = mechtol.solve(model)
+    for k, joint in enumerate(read_pyslvs(expr)):
+        if f"J{k}.x" in sol.outputs:
+            assert (sol.outputs[f"J{k}.x"], sol.outputs[f"J{k}.y"]) == pytest.approx(joint.at, abs=5e-7), k
 
 
 @pytest.mark.parametrize("name", ["crankNslider", "slider_crank1", "QuickReturn", "4bar1"])

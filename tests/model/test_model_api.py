@@ -23,9 +23,9 @@ def fourbar_by_hand():
     return m
 
 
-def test_same_model_as_the_file(problems):
+def test_same_model_as_the_file(fig41):
     by_hand = fourbar_by_hand()
-    from_file = mechtol.load(problems / "fourbar_fig41.toml")
+    from_file = fig41
     a, b = by_hand.compiled, from_file.compiled
     assert a.names == b.names
     assert np.array_equal(a.nominal, b.nominal) and np.array_equal(a.sigma, b.sigma)
@@ -64,16 +64,16 @@ def test_distributions_set_sigma():
     assert not m.parameter("e", 1.0).toleranced
 
 
-def test_with_tolerances_refuses_a_name_it_would_ignore(problems):
+def test_with_tolerances_refuses_a_name_it_would_ignore(fig41):
     # a misspelt parameter was silently ignored: the copy kept r1's declared tolerance
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     with pytest.raises(ProblemError, match="'r11' is not a declared parameter.*did you mean 'r1'"):
         model.with_tolerances({"r11": 0.01})
 
 
 @pytest.mark.parametrize("values", ["abc", [None], [[1.0, 2.0]], [], 5.0])   # 5.0: a raw TypeError before
-def test_sweep_values_that_are_not_numbers(problems, values):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_sweep_values_that_are_not_numbers(fig41, values):
+    model = fig41
     with pytest.raises(ProblemError, match="sweep values must be a non-empty list of finite numbers"):
         mechtol.sweep(model, "theta6", values=values)
 

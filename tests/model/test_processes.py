@@ -9,7 +9,6 @@ parameters.
 import json
 import math
 
-import numpy as np
 import pytest
 
 import mechtol
@@ -115,6 +114,10 @@ def test_an_offset_name_that_clashes_is_refused():
     m.parameter("etch_die", 1.0)
     with pytest.raises(ProblemError, match="already a parameter"):
         m.process("etch", levels={"die": 0.01}, applies={"h": -2})
-    assert np.isfinite(mechtol.solve(mechtol.loads('[parameters]\nh = { nominal = 3.0, sigma = 0.03 }\n'
-                                                   '[process]\netch = { sigma = 0.01, applies = { h = -2 } }\n'
-                                                   '[outputs]\nw = "2*h"\n')).outputs["w"])
+    # named apart, the same offset is taken: w = 2 h, h's own sigma 0.03 and the etch's 2 x 0.01, so
+    # sigma_w = 2 sqrt(0.03^2 + 0.02^2)
+    sol = mechtol.solve(mechtol.loads('[parameters]\nh = { nominal = 3.0, sigma = 0.03 }\n'
+                                      '[process]\netch = { sigma = 0.01, applies = { h = -2 } }\n'
+                                      '[outputs]\nw = "2*h"\n'))
+    assert sol.outputs["w"] == 6.0
+    assert mechtol.sensitivity(sol).rss[0] == pytest.approx(2 * math.hypot(0.03, 0.02), rel=1e-12)

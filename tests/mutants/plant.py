@@ -92,6 +92,18 @@ def widen_sobol_interval():
     return _replace_everywhere(original, wrong)
 
 
+def fits_bootstrap_range():
+    """A fit's bootstrap 'interval' the whole range of its resamples, whatever the confidence asked."""
+    from mechtol.model import fits
+    original = fits.bootstrap
+
+    @functools.wraps(original)
+    def wrong(f, lsl, usl, *, confidence=0.95, resamples=200, seed=0):
+        return original(f, lsl, usl, confidence=1.0, resamples=resamples, seed=seed)
+
+    return _replace_everywhere(original, wrong)
+
+
 def band_at_zero():
     """The band's figure drawn at zero (the record's numbers right, the picture flat)."""
     from mechtol.present import plots
@@ -137,8 +149,9 @@ PLANTS = {
                                         "tests/solver/test_one_assembly.py"]),
     "swap_pmks_driver": (swap_pmks_driver, ["tests/model/test_import_positions.py", "tests/model/test_joints.py"]),
     "widen_sobol_interval": (widen_sobol_interval, ["tests/analysis/test_sobol.py"]),
+    "fits_bootstrap_range": (fits_bootstrap_range, ["tests/model/test_fits.py"]),
     "band_at_zero": (band_at_zero, ["tests/cli/test_cli.py", "tests/analysis/test_bands.py",
-                                    "tests/analysis/test_motion.py"]),
+                                    "tests/analysis/test_cycle.py", "tests/analysis/test_motion.py"]),
     "flip_second_order": (flip_second_order, ["tests/analysis/test_beyond_first_order.py",
                                               "tests/analysis/test_motion.py", "tests/test_matrix.py"]),
     "misprint_duration": (misprint_duration, ["tests/test_robustness.py"]),

@@ -15,7 +15,7 @@ def test_write_json_roundtrip(tmp_path):
 def test_nan_is_refused_and_nothing_is_left(tmp_path):
     target = tmp_path / "summary.json"
     write_json(target, {"ok": 1})
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="not JSON compliant: nan"):
         write_json(target, {"x": float("nan")})
     assert json.loads(target.read_text()) == {"ok": 1}        # the old file stands
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]   # no temp file left

@@ -2,7 +2,6 @@
 
 import base64
 import io
-import shutil
 import subprocess
 from html.parser import HTMLParser
 
@@ -12,6 +11,7 @@ import pytest
 
 import mechtol
 from mechtol.cli import main
+from support import CHROMIUM_FLAGS, browser
 
 SECTIONS = ["The problem", "The nominal position", "Sensitivities and stack-ups", "Worst case and the error ellipse",
             "Monte Carlo through the nonlinear equations", "Over the cycle", "Tolerance allocation",
@@ -78,23 +78,12 @@ def test_every_image_decodes(page):
         assert img.shape[0] > 100 and img.shape[1] > 100 and np.ptp(img) > 0      # not blank
 
 
-#: the names a Chromium goes by; .ci/run installs Debian's `chromium` where it can (README, Tests)
-BROWSERS = ("chromium", "chromium-browser", "google-chrome")
-#: headless, offline: no sandbox (CI runs as root), no GPU, and none of the background connections a
-#: closed network refuses; a fresh profile each run
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
-
-
 def test_page_renders_in_chromium(page, tmp_path):
-    browser = next((shutil.which(b) for b in BROWSERS if shutil.which(b)), None)
-    if browser is None:
-        pytest.skip("no Chromium here (chromium, chromium-browser or google-chrome; .ci/run installs Debian's "
-                    "chromium as root): the page is checked by its parse")
+    chromium = browser("the page is checked by its parse")
     html_file = tmp_path / "report.html"
     html_file.write_text(page, encoding="utf-8")
     png = tmp_path / "shot.png"
-    subprocess.run([browser, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={png}",
+    subprocess.run([chromium, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={png}",
                     "--window-size=1200,12000", html_file.as_uri()], check=True, capture_output=True, timeout=120)
     img = matplotlib.image.imread(png)
     assert np.ptp(img) > 0
@@ -113,8 +102,8 @@ def test_csv_tables(tmp_path, problems):
     assert (tmp_path / "capability.csv").exists() and (tmp_path / "rejects.csv").exists()
 
 
-def test_results_display_in_a_notebook(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_results_display_in_a_notebook(fig41):
+    model = fig41
     sol = mechtol.solve(model)
     result = mechtol.compare(sol, samples=1000)
     for obj in (sol, result.sensitivity, result, result.mc, mechtol.allocate(model)):
@@ -123,10 +112,10 @@ def test_results_display_in_a_notebook(problems):
         assert len(r.tables) == 1 and r.tables[0]["th"] > 0 and r.tables[0]["td"] > 0, type(obj)
 
 
-def test_advice_is_computed(problems):
+def test_advice_is_computed(fig41):
     from mechtol.present.page import advice
 
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     result = mechtol.compare(mechtol.solve(model), methods=["dlm"])
     lines = advice(result)
     # r4 takes the largest share of P.y's variance (thesis Appendix A's matrix): it is named first

@@ -9,22 +9,18 @@ dumps the DOM, from which the unrounded result is read back. It skips only where
 import html
 import json
 import re
-import shutil
 import subprocess
 
 import pytest
 
 from mechtol.cli import main
 
-from present.test_page import BROWSERS, CHROMIUM_FLAGS
+from support import CHROMIUM_FLAGS
+from support import browser as find_browser
 
 
 def _browser():
-    browser = next((shutil.which(b) for b in BROWSERS if shutil.which(b)), None)
-    if browser is None:
-        pytest.skip("no Chromium here (chromium, chromium-browser or google-chrome; .ci/run installs Debian's "
-                    "chromium as root): the page's script is checked in a browser only")
-    return browser
+    return find_browser("the page's script is checked in a browser only")
 
 
 def _page(tmp_path, problem, *args):

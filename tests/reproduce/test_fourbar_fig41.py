@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 import mechtol
-from closed_forms import FIG41_NAMES, FIG41_SIDES, fig41
+from references import FIG41_NAMES, FIG41_SIDES, fig41
 from mechtol.reproduce import thesis
 
 
 @pytest.fixture(scope="module")
-def model(problems):
-    return mechtol.load(problems / "fourbar_fig41.toml")
+def model(fig41_module):
+    return fig41_module
 
 
 @pytest.fixture(scope="module")

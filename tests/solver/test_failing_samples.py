@@ -93,10 +93,10 @@ def test_monte_carlo_says_which_parameters_push_it_out(clutch):
     assert record["no_assembly"]["samples"] == summary["samples"]
 
 
-def test_batch_solutions_agree_with_single_solves(problems):
+def test_batch_solutions_agree_with_single_solves(fig41):
     # the first pass starts from the DLM prediction and stops at RTOL: the numbers of a tight
     # single solve, to the solver tolerance (the four-bar is well conditioned: 1e-9 relative)
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     ref = mechtol.solve(model, at={"theta6": 120})
     X = sample(model, 200, seed=4)
     r = solve_many(ref, X)
@@ -106,8 +106,8 @@ def test_batch_solutions_agree_with_single_solves(problems):
         assert r.y[:, k] == pytest.approx(single.y, rel=1e-9)
 
 
-def test_stacked_positions_are_the_separate_ones(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_stacked_positions_are_the_separate_ones(fig41):
+    model = fig41
     cycle = mechtol.sweep(model, "theta6", [0, 90, 200, 300])
     X = sample(model, 3000, seed=2)
     parts = [(Reference.of(cycle.solution(k)), X) for k in range(4)]
@@ -117,8 +117,8 @@ def test_stacked_positions_are_the_separate_ones(problems):
         assert np.array_equal(stacked[k].y, alone.y) and np.array_equal(stacked[k].status, alone.status)
 
 
-def test_monte_carlo_along_a_sweep_is_the_positions_own(problems):
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+def test_monte_carlo_along_a_sweep_is_the_positions_own(fig41):
+    model = fig41
     cycle = mechtol.sweep(model, "theta6", [10, 130, 250])
     runs = monte_carlo_along(cycle, samples=9000, seed=7)
     for j, run in enumerate(runs):
@@ -127,9 +127,9 @@ def test_monte_carlo_along_a_sweep_is_the_positions_own(problems):
         assert run.inside == alone.inside
 
 
-def test_monte_carlo_along_on_dask_is_the_local_run(problems):
+def test_monte_carlo_along_on_dask_is_the_local_run(fig41):
     pytest.importorskip("dask.distributed")
-    model = mechtol.load(problems / "fourbar_fig41.toml")
+    model = fig41
     cycle = mechtol.sweep(model, "theta6", [10, 250])
     local = monte_carlo_along(cycle, samples=20_000, seed=5)
     dask = monte_carlo_along(cycle, samples=20_000, seed=5, backend="dask")

@@ -17,8 +17,7 @@ import pytest
 import mechtol
 from mechtol.cli import main
 from mechtol.errors import AssemblyError
-from mechtol.model.imports import parse_pyslvs, problem_tables
-from mechtol.model.problem import problem_text
+from mechtol.model.imports import parse_pyslvs
 from mechtol.solver.newton import MAX_MOTION, orientation
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "model" / "data"))

@@ -13,8 +13,8 @@ from mechtol.solver.batch import BatchSolver, Reference
 
 
 @pytest.fixture
-def fourbar(problems):
-    return mechtol.load(problems / "fourbar_fig41.toml")
+def fourbar(fig41):
+    return fig41
 
 
 def test_the_vectorised_step_equals_the_interpreted_one(fourbar, tmp_path, monkeypatch):
@@ -125,9 +125,13 @@ def test_interrupt_leaves_no_half_written_file(problems, tmp_path, monkeypatch, 
 
 def test_analyze_accepts_the_backend_options(capsys, problems):
     from mechtol.cli import main
-    code = main(["analyze", str(problems / "linear_stack.toml"), "--method", "mc", "--samples", "5000",
-                 "--backend", "local", "--json"])
-    assert code == 0 and json.loads(capsys.readouterr().out)["mc"]["samples"] == 5000
+    args = ["analyze", str(problems / "linear_stack.toml"), "--method", "mc", "--samples", "5000", "--json"]
+    assert main([*args, "--backend", "local"]) == 0
+    local = json.loads(capsys.readouterr().out)["mc"]
+    assert main(args) == 0
+    default = json.loads(capsys.readouterr().out)["mc"]
+    # --backend local is the default: the same samples, the same numbers, to the bit
+    assert local["samples"] == 5000 and local["mean"] == default["mean"] and local["std"] == default["std"]
 
 
 @pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="glibc's mallopt")
