@@ -5,6 +5,7 @@ the table tests/test_matrix.py runs, so the page "What works with what" cannot d
 analysis' cross-check, each refusal with its reason, and each open cell with what was found.
 """
 
+import re
 import tomllib
 from pathlib import Path
 
@@ -13,6 +14,18 @@ from sphinx.util.docutils import SphinxDirective
 
 TABLE = Path(__file__).resolve().parents[2] / "tests" / "matrix" / "matrix.toml"
 MARKS = {"works": "✓", "refused": "refused", "open": "open", "n/a": "n/a"}
+
+
+def _paragraph(text: str):
+    """A paragraph of ``text`` with each command-line option (``--at``, ``--tol``) set as literal code:
+    as plain text Sphinx's smart quotes would print its two hyphens as a dash."""
+    para = nodes.paragraph()
+    for part in re.split(r"(--[a-z][\w-]*)", text):
+        if part.startswith("--"):
+            para += nodes.literal(text=part)
+        elif part:
+            para += nodes.Text(part)
+    return para
 
 
 def _fnmatch(name, pattern):
@@ -50,7 +63,7 @@ class MechtolMatrix(SphinxDirective):
             r = nodes.row()
             for text in cells:
                 entry = nodes.entry()
-                entry += nodes.paragraph(text=text)
+                entry += _paragraph(text)
                 r += entry
             return r
 
@@ -71,12 +84,12 @@ class MechtolMatrix(SphinxDirective):
         checks = nodes.bullet_list()
         for a in analyses.values():
             item = nodes.list_item()
-            item += nodes.paragraph(text=f"{a['what']}: checked against {a['check']}.")
+            item += _paragraph(f"{a['what']}: checked against {a['check']}.")
             checks += item
         others = nodes.bullet_list()
         for text in notes:
             item = nodes.list_item()
-            item += nodes.paragraph(text=text)
+            item += _paragraph(text)
             others += item
         return [grid, nodes.rubric(text="How each analysis is checked"), checks,
                 nodes.rubric(text="Refused, open and not applicable cells"), others]
