@@ -70,3 +70,66 @@ def test_the_cache_key_covers_the_instruction_set_level(problems, tmp_path):
     assert native["solved"] == v2["solved"]
     assert native["mean"] == pytest.approx(v2["mean"], rel=1e-12)
     assert native["std"] == pytest.approx(v2["std"], rel=1e-10)
+
+
+def test_another_models_library_under_this_ones_name_is_rebuilt_not_loaded(problems, tmp_path):
+    # issue 38: a whole, valid library of another model (its checksum copied with it) under this
+    # model's name was loaded and called: 4000 of 4000 samples failed, or the process aborted. The
+    # library carries its model's identity; one that lacks this model's is rebuilt, never called.
+    a, b = tmp_path / "a", tmp_path / "b"
+    first, _ = _run(problems / "fourbar_fig41.toml", a)
+    _run(problems / "slider_crank.toml", b)
+    ours = {p.name.split("_")[0]: p for p in a.glob("*.so")}
+    theirs = {p.name.split("_")[0]: p for p in b.glob("*.so")}
+    assert set(ours) == set(theirs) and ours
+    for kind, lib in ours.items():                   # the slider-crank's libraries under the four-bar's names
+        lib.write_bytes(theirs[kind].read_bytes())
+        lib.with_suffix(".sha256").write_text(theirs[kind].with_suffix(".sha256").read_text())
+    again, err = _run(problems / "fourbar_fig41.toml", a)
+    assert again == first                            # the four-bar's numbers, from rebuilt libraries
+    assert err.count("is another model's library") == len(ours)
+    for kind, lib in ours.items():
+        assert lib.read_bytes() != theirs[kind].read_bytes()
+        assert kernels.IDENTITY in lib.read_bytes()
+
+
+@pytest.mark.parametrize("where", ["/dev/null", "under a file", "read-only"])
+def test_a_cache_that_cannot_be_used_means_a_temporary_one(problems, tmp_path, where):
+    # MECHTOL_CACHE_DIR=/dev/null, a path under a file, a folder that cannot be written: the run
+    # builds its code in a temporary folder, says so once, and gives the same numbers
+    if where == "read-only" and os.geteuid() == 0:
+        pytest.skip("root writes to a read-only folder")
+    reference, _ = _run(problems / "fourbar_fig41.toml", tmp_path / "good")
+    if where == "/dev/null":
+        cache = "/dev/null"
+    elif where == "under a file":
+        (tmp_path / "file").write_text("x")
+        cache = tmp_path / "file" / "cache"
+    else:
+        cache = tmp_path / "ro"
+        cache.mkdir()
+        cache.chmod(0o555)
+    numbers, err = _run(problems / "fourbar_fig41.toml", cache)
+    assert numbers == reference
+    assert err.count("cannot be used") == 1 and "temporary folder" in err and "Traceback" not in err
+
+
+def test_a_folder_where_the_library_belongs_is_left_and_the_run_goes_on(problems, tmp_path):
+    # a .so replaced by a directory was announced as rebuilt and never was
+    first, _ = _run(problems / "fourbar_fig41.toml", tmp_path)
+    for lib in tmp_path.glob("*.so"):
+        lib.unlink()
+        lib.mkdir()
+    again, err = _run(problems / "fourbar_fig41.toml", tmp_path)
+    assert again == first and "is not a file" in err and "rebuilt" not in err
+    assert all(p.is_dir() for p in tmp_path.glob("*.so"))
+
+
+def test_the_cli_runs_on_an_unusable_cache(problems):
+    # issue 38's Done means, as printed
+    out = subprocess.run([sys.executable, "-m", "mechtol", "analyze", str(problems / "fourbar_fig41.toml"),
+                          "--method", "mc", "--samples", "4000", "--json"], capture_output=True, text=True,
+                         timeout=300, env={**os.environ, "MECHTOL_CACHE_DIR": "/dev/null"})
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["mc"]["solved"] == 4000
+    assert "cannot be used" in out.stderr and "Traceback" not in out.stderr

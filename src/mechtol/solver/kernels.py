@@ -18,14 +18,20 @@ v4 with AVX-512, v3 with AVX2 and FMA, v2; ``$MECHTOL_ISA`` fixes it), never ``-
 **The cache.** A library is kept in :func:`mechtol.solver_options.cache_dir` under a key of its source,
 the compiler and its version, the flags and the instruction-set level (a cache shared between machines,
 a home folder on a cluster's network disk, never loads code the CPU cannot run), written by atomic
-rename, and beside it the SHA-256 of its bytes. Before loading, the bytes are checked against it: a
-library cut short or damaged (which would take the process down) is rebuilt, with a one-line notice,
-or, where it cannot be, the caller runs interpreted.
+rename, and beside it the SHA-256 of its bytes. The library carries its own identity too: a string
+``mechtol-identity:<key>`` compiled into it (the full SHA-256 of the same source and build). Before
+loading, the bytes are checked against the checksum and must hold that identity: a library cut short
+or damaged (which would take the process down), or a whole and valid library of another model copied
+under this one's name (which would be called with the wrong arguments), is rebuilt, with a one-line
+notice, and never loaded. A cache location that cannot be used (not a folder, not writable, full) means
+building into a temporary folder for this run, removed at exit, with one notice; where nothing can be
+built the caller runs interpreted. Temporary files are removed on every way out, a Ctrl-C included.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import atexit
 import ctypes
 import hashlib
 import logging
@@ -122,12 +128,58 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+#: the prefix of the identity string compiled into every cached library (module docstring)
+IDENTITY = b"mechtol-identity:"
+_SCRATCH: list = []          # the temporary folder of this run, where the cache cannot be used
+
+
+def _scratch(folder: Path, why: str) -> Path:
+    """This run's temporary folder for compiled code (made once, removed at exit), the cache at
+    ``folder`` being unusable for the reason ``why`` (said once)."""
+    if not _SCRATCH:
+        logger.warning("the cache folder %s cannot be used (%s): compiled code is built in a temporary folder "
+                       "for this run (set MECHTOL_CACHE_DIR to a writable folder to keep it)", folder, why)
+        scratch = Path(tempfile.mkdtemp(prefix="mechtol-cache-"))
+        atexit.register(shutil.rmtree, scratch, ignore_errors=True)
+        _SCRATCH.append(scratch)
+    return _SCRATCH[0]
+
+
+def _usable(folder: Path) -> str | None:
+    """Why ``folder`` cannot hold the cache (None: it can): made if missing, and written to."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".probe.{os.getpid()}.tmp"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        return err.strerror or type(err).__name__
+    return None
+
+
+def _intact(library: Path, checksum: Path, identity: bytes) -> str | None:
+    """What is wrong with a cached library (None: nothing): its bytes against their checksum, and the
+    identity it must carry (another model's library, whole and valid, lacks it)."""
+    try:
+        data = library.read_bytes()
+        kept = checksum.read_text().strip()
+    except OSError as err:
+        return f"was damaged ({'no checksum beside it' if not checksum.exists() else err.strerror})"
+    if kept != hashlib.sha256(data).hexdigest():
+        return "was damaged (its bytes do not match their checksum)"
+    if identity not in data:
+        return "is another model's library (it does not carry this model's identity), not loaded"
+    return None
+
+
 def cached_library(name: str, source: bytes, flags: tuple, libs: tuple = ("-lm",)) -> Path | None:
     """The shared library of C ``source``, compiled with ``flags`` once and kept in the cache.
 
     The key covers the source, the compiler and its version, the flags (the instruction-set level
-    among them) and casadi's version. A library whose bytes do not match the SHA-256 kept beside
-    it is damaged: it is rebuilt (a one-line notice says so). None, with a notice the first time,
+    among them) and casadi's version; the library carries the key's full hash as its identity. A
+    library whose bytes do not match the SHA-256 kept beside it, or that lacks the identity, is not
+    loaded but rebuilt (a one-line notice says why). A cache folder that cannot be used: the library
+    is built in a temporary folder for this run (one notice). None, with a notice the first time,
     where there is no compiler or compiling fails: the caller runs interpreted.
     """
     cc = compiler()
@@ -137,34 +189,43 @@ def cached_library(name: str, source: bytes, flags: tuple, libs: tuple = ("-lm",
             logger.warning("no C compiler found (or MECHTOL_COMPILE=0): batched solves run interpreted, "
                            "several times slower")
         return None
-    key = hashlib.sha256(source + "\0".join((cc, compiler_version(cc), *flags, *libs,
-                                              casadi.__version__)).encode()).hexdigest()[:24]
+    # ("identity 1": libraries cached before they carried their identity are never looked for)
+    full = hashlib.sha256(source + "\0".join((cc, compiler_version(cc), *flags, *libs, casadi.__version__,
+                                               "identity 1")).encode()).hexdigest()
+    key, identity = full[:24], IDENTITY + full.encode()
+    # the identity, kept in the library (used: never dropped) and searched for in its bytes on load
+    source = source + b'\n__attribute__((used)) const char mechtol_identity[] = "' + identity + b'";\n'
     folder = cache_dir()
+    why = _usable(folder)
+    if why is not None:
+        folder = _scratch(folder, why)
     library, checksum = folder / f"{name}_{key}.so", folder / f"{name}_{key}.sha256"
-    if library.exists():
-        try:
-            if checksum.read_text().strip() == _digest(library):
+    if library.exists() or library.is_symlink():
+        if not library.is_file():       # a folder (or a broken link) where the library belongs: not ours to remove
+            folder = _scratch(folder, f"{library.name} there is not a file")
+            library, checksum = folder / library.name, folder / checksum.name
+        else:
+            wrong = _intact(library, checksum, identity)
+            if wrong is None:
                 return library
-        except OSError:
-            pass
-        logger.warning("the cached solver %s was damaged (its bytes do not match their checksum): rebuilt", library)
-    folder.mkdir(parents=True, exist_ok=True)
+            logger.warning("the cached solver %s %s: rebuilt", library, wrong)
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / f"{name}.c"
         src.write_bytes(source)
         partial = folder / f".{library.name}.{os.getpid()}.tmp"
+        part_sum = folder / f".{checksum.name}.{os.getpid()}.tmp"
         try:
             subprocess.run([cc, *flags, "-o", str(partial), str(src), *libs], check=True, capture_output=True,
                            timeout=600)
-            digest = _digest(partial)
-            part_sum = folder / f".{checksum.name}.{os.getpid()}.tmp"
-            part_sum.write_text(digest)
+            part_sum.write_text(_digest(partial))
             os.replace(partial, library)        # atomic: another process may be writing the same
             os.replace(part_sum, checksum)
         except (OSError, subprocess.SubprocessError) as err:
-            partial.unlink(missing_ok=True)
             logger.debug("compiling %s failed: %s", name, err)
             return None
+        finally:        # on every way out, a Ctrl-C during the compile included
+            partial.unlink(missing_ok=True)
+            part_sum.unlink(missing_ok=True)
     return library
 
 
