@@ -213,3 +213,27 @@ def test_the_allocation_holds_the_measured_correlation(measured):
     band = mechtol.error_band(mechtol.sweep(model.with_tolerances(r.tolerances), "theta6"))
     assert r.effective_limits["path"] < 0.05
     assert np.nanmax(band.normal_error) == pytest.approx(r.effective_limits["path"], rel=1e-6)
+
+
+def test_a_cached_fit_is_checked_before_it_is_used(tmp_path, monkeypatch, caplog):
+    # issue 38: the fits cache had no checksum: an edited entry, or another column's fit copied under
+    # this column's name, was used silently. Each entry now holds its key and the checksum of its fit.
+    monkeypatch.setenv("MECHTOL_CACHE_DIR", str(tmp_path))
+    rng = np.random.default_rng(31)
+    a, b = rng.normal(10.0, 0.1, 60), rng.normal(20.0, 0.5, 60)
+    fa, fb = fits.fit_cached(a, "a"), fits.fit_cached(b, "b")
+    (entry_a,) = [p for p in (tmp_path / "fits").glob("*.json") if json.loads(p.read_text())["fit"]["mean"] == fa.mean]
+    (entry_b,) = [p for p in (tmp_path / "fits").glob("*.json") if p != entry_a]
+    assert fits.fit_cached(a, "a") == fa                                  # read back as stored
+    entry_a.write_text(entry_b.read_text())                               # another column's fit here
+    with caplog.at_level("WARNING", logger="mechtol.model.fits"):
+        again = fits.fit_cached(a, "a")
+    assert again.mean == pytest.approx(np.mean(a), rel=1e-12) and "refitted" in caplog.text
+    edited = json.loads(entry_a.read_text())
+    edited["fit"]["std"] *= 2                                             # an entry edited by hand
+    entry_a.write_text(json.dumps(edited))
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="mechtol.model.fits"):
+        assert fits.fit_cached(a, "a").std == pytest.approx(fa.std, rel=1e-12)
+    assert "checksum" in caplog.text
+    assert not list((tmp_path / "fits").glob("*.tmp"))

@@ -283,19 +283,35 @@ def fit_cached(values, name: str = "", *, family: str | None = None, seed: int =
     key = hashlib.sha256(json.dumps([RULES, scipy.__version__, family, seed]).encode() + x.tobytes()).hexdigest()
     path = cache_dir() / "fits" / f"{key}.json"
     try:
-        stored = json.loads(path.read_text())
-        stored["params"] = tuple(stored["params"])
-        return replace(Fit(**stored), source=name)
-    except (OSError, ValueError, TypeError, KeyError):
-        pass
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError):
+        text = None
+    if text is not None:
+        # an entry holds its key (the values' own hash: another column's fit, copied here, has another)
+        # and the checksum of the fit it stores (an edited entry does not match it): either way refitted
+        try:
+            entry = json.loads(text)
+            body = json.dumps(entry["fit"], sort_keys=True)
+            if entry["key"] != key or entry["sha256"] != hashlib.sha256(body.encode()).hexdigest():
+                raise ValueError("its key or checksum does not match")
+            stored = dict(entry["fit"])
+            stored["params"] = tuple(stored["params"])
+            return replace(Fit(**stored), source=name)
+        except (ValueError, TypeError, KeyError) as err:
+            logger.warning("the cached fit %s is not the fit of these values (%s): refitted", path, err)
     result = fit(x, name, family=family, seed=seed)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(asdict(result)))
+        body = json.dumps(asdict(result), sort_keys=True)
+        tmp.write_text(json.dumps({"key": key, "sha256": hashlib.sha256(body.encode()).hexdigest(),
+                                   "fit": json.loads(body)}))
         os.replace(tmp, path)
     except OSError as err:       # a cache that cannot be written costs time, not correctness
         logger.debug("fit not cached: %s", err)
+    finally:
+        if "tmp" in locals():
+            tmp.unlink(missing_ok=True)
     return result
 
 
