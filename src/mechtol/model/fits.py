@@ -280,7 +280,9 @@ def fit_cached(values, name: str = "", *, family: str | None = None, seed: int =
     x = _checked(values, name)
     import scipy
 
-    key = hashlib.sha256(json.dumps([RULES, scipy.__version__, family, seed]).encode() + x.tobytes()).hexdigest()
+    # ("entry 2": entries of the form before their key and checksum are never looked for)
+    key = hashlib.sha256(json.dumps([RULES, scipy.__version__, family, seed, "entry 2"]).encode()
+                         + x.tobytes()).hexdigest()
     path = cache_dir() / "fits" / f"{key}.json"
     try:
         text = path.read_text()
