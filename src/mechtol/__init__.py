@@ -15,23 +15,70 @@ the position it analyses: a :class:`Solution` (or, over a motion cycle, a :class
 """
 
 from ._version import __version__
-from .analysis.allocation import Allocation, allocate, verify
-from .analysis.bands import Band, BandCheck, check_band, error_band
-from .analysis.comparison import Comparison, compare
-from .analysis.cycle import CycleReliability, cycle_reliability
-from .analysis.dlm import Sensitivity, sensitivity, sensitivity_along
-from .analysis.ellipse import Ellipse
-from .analysis.lockup import Lockup, lockup
-from .analysis.moments import SecondOrder, second_order
-from .analysis.montecarlo import MonteCarlo, monte_carlo
-from .analysis.form import DesignPoints, MostProbablePoint, design_points, form
-from .analysis.reliability import Exceedance, Rejects, importance_sampling, probability_below, rejects
-from .analysis.worstcase import Optimum, Vertices, optimize, vertices
 from .errors import (AllocationError, ArgumentError, AssemblyError, ConvergenceError, MechtolError, ProblemError,
                      SingularError, SolveError)
-from .model.model import Model
-from .model.problem import load, loads
-from .solver.assembly import Solution, Sweep, solve, sweep
+
+# The analyses are imported when first used (PEP 562), not with the package: ``import mechtol`` and
+# the command line's first instants stay light, so that a Ctrl-C at any moment of a command is its
+# own (mechtol.cli) and not a traceback from inside an import. Each name -> the module that holds it.
+_LAZY = {
+    "Allocation": "analysis.allocation",
+    "allocate": "analysis.allocation",
+    "verify": "analysis.allocation",
+    "Band": "analysis.bands",
+    "BandCheck": "analysis.bands",
+    "check_band": "analysis.bands",
+    "error_band": "analysis.bands",
+    "Comparison": "analysis.comparison",
+    "compare": "analysis.comparison",
+    "CycleReliability": "analysis.cycle",
+    "cycle_reliability": "analysis.cycle",
+    "Sensitivity": "analysis.dlm",
+    "sensitivity": "analysis.dlm",
+    "sensitivity_along": "analysis.dlm",
+    "Ellipse": "analysis.ellipse",
+    "Lockup": "analysis.lockup",
+    "lockup": "analysis.lockup",
+    "SecondOrder": "analysis.moments",
+    "second_order": "analysis.moments",
+    "MonteCarlo": "analysis.montecarlo",
+    "monte_carlo": "analysis.montecarlo",
+    "DesignPoints": "analysis.form",
+    "MostProbablePoint": "analysis.form",
+    "design_points": "analysis.form",
+    "form": "analysis.form",
+    "Exceedance": "analysis.reliability",
+    "Rejects": "analysis.reliability",
+    "importance_sampling": "analysis.reliability",
+    "probability_below": "analysis.reliability",
+    "rejects": "analysis.reliability",
+    "Optimum": "analysis.worstcase",
+    "Vertices": "analysis.worstcase",
+    "optimize": "analysis.worstcase",
+    "vertices": "analysis.worstcase",
+    "Model": "model.model",
+    "load": "model.problem",
+    "loads": "model.problem",
+    "Solution": "solver.assembly",
+    "Sweep": "solver.assembly",
+    "solve": "solver.assembly",
+    "sweep": "solver.assembly",
+}
+
+
+def __getattr__(name):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'mechtol' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value          # once: later lookups do not come here
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [

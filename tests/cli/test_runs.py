@@ -1,6 +1,7 @@
 """Interrupted and concurrent runs, and determinism across processes (real subprocesses)."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -195,3 +196,27 @@ def test_an_inherited_ignored_interrupt_is_kept():
     run = subprocess.run([sys.executable, "-c", code], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
                          capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout == "kept going\n", run.stderr
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.7, 1.5])
+@pytest.mark.parametrize("command", [
+    ["analyze", "{problems}/fourbar_fig41.toml", "--samples", "100000000", "--yes"],
+    ["report", "{problems}/fourbar_fig41.toml", "--out", "{tmp}/report", "--format", "html", "--samples", "5000000"],
+    ["sweep", "{problems}/jansen.toml", "--samples", "200000", "--yes"],
+    ["reproduce", "all", "--out", "{tmp}/results"],
+], ids=["analyze", "report", "sweep", "reproduce"])
+def test_an_interrupt_at_any_instant_ends_in_one_line(problems, tmp_path, command, delay):
+    # issue 38: a Ctrl-C in the first second (the imports, a compile, reproduce's restart pinned to the
+    # reference platform) printed a Python traceback. SIGINT to the process alone, at several instants:
+    # status 130 and the one line, nothing else (cache of its own: a first compile is among the instants)
+    argv = [a.format(problems=problems, tmp=tmp_path) for a in command]
+    env = {**os.environ, "MECHTOL_CACHE_DIR": str(tmp_path / "cache")}
+    run = subprocess.Popen([*MECHTOL, *argv, "--quiet"], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env,
+                           preexec_fn=_interruptible)
+    time.sleep(delay)
+    assert run.poll() is None, "the command ended before it could be interrupted"
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130, err
+    assert err.decode().splitlines() == ["mechtol: interrupted"], err
+    assert not list((tmp_path / "cache").glob("**/*.tmp"))

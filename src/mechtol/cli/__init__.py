@@ -18,13 +18,21 @@ import warnings
 
 from .._version import __version__
 from ..errors import MechtolError, ProblemError, SolveError, interrupted, interrupts_kept
-from . import allocate, analyze, design, fit, imports, loops, report, reproduce, sensitivity, solve, sweep
 
 __all__ = ["main"]
 
 _LOG = logging.getLogger("mechtol.cli")
 
-COMMANDS = (solve, sensitivity, analyze, sweep, allocate, design, report, reproduce, loops, imports, fit)
+#: the subcommands, each a module of this package, in the order --help lists them; imported by
+#: :func:`_parser` (inside :func:`main`'s handling of Ctrl-C: the analyses they import take a while)
+COMMANDS = ("solve", "sensitivity", "analyze", "sweep", "allocate", "design", "report", "reproduce", "loops",
+            "imports", "fit")
+
+
+def _commands() -> list:
+    import importlib
+
+    return [importlib.import_module(f".{name}", __name__) for name in COMMANDS]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -37,7 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mechtol {__version__}")
     _global_flags(parser, default=False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for command in COMMANDS:
+    for command in _commands():
         command.add_parser(sub)
     for subparser in sub.choices.values():  # accepted after the command too
         _global_flags(subparser, default=argparse.SUPPRESS)
@@ -92,7 +100,16 @@ def _as_the_reference(argv: list[str]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal error)."""
+    """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal error, 130
+    interrupted: a Ctrl-C at any moment, the imports of the first second included)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("mechtol: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     if argv is None:
         _as_the_reference(sys.argv[1:])
     parser = _parser()
