@@ -35,3 +35,51 @@ def test_interrupted_write_leaves_the_old_file(tmp_path, monkeypatch):
         write_text(target, "new")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["README.md"]
+
+
+def test_a_report_that_fails_half_way_leaves_the_previous_one(tmp_path, problems, monkeypatch):
+    # issue 38: a failed or interrupted report left summary.json without its page, which looks like a
+    # result. Its files are staged and moved into --out together.
+    from mechtol.cli import main, report
+    from mechtol.errors import MechtolError
+
+    out = tmp_path / "report"
+    (out / "mine.txt").parent.mkdir()
+    (out / "mine.txt").write_text("the user's own file")
+    args = ["report", str(problems / "slider_crank.toml"), "--out", str(out), "--format", "html", "--samples", "500",
+            "--quiet"]
+    assert main(args) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert {"summary.json", "report.html", "mine.txt"} <= set(before)
+
+    def broken(*a, **k):
+        raise MechtolError("the page could not be drawn")
+
+    monkeypatch.setattr(report, "_page", broken)
+    assert main([*args[:-2], "1000", "--quiet"]) == 2              # a different run, failing after its summary
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".partial")]
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "_page", interrupted)
+    assert main([*args[:-2], "1000", "--quiet"]) == 130
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".partial")]
+
+
+def test_a_reproduction_is_written_whole_or_not_at_all(tmp_path):
+    from mechtol.reproduce.target import Target
+
+    def figures(result):
+        raise KeyboardInterrupt                  # as a Ctrl-C while the figure is drawn
+
+    target = Target("demo", "a demo", lambda: {"x": 1.0}, lambda result, pngs: "# demo\n", figures)
+    with pytest.raises(KeyboardInterrupt):
+        target.write(target.compute(), tmp_path / "demo")
+    assert not (tmp_path / "demo").exists() and not list(tmp_path.iterdir())
+    whole = Target("demo", "a demo", lambda: {"x": 1.0}, lambda result, pngs: "# demo\n")
+    files = whole.write(whole.compute(), tmp_path / "demo")
+    assert sorted(p.name for p in files) == ["README.md", "summary.json"] and all(p.is_file() for p in files)
+    assert [p.name for p in tmp_path.iterdir()] == ["demo"]

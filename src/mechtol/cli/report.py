@@ -14,7 +14,7 @@ from ..analysis.comparison import METHODS, compare
 from ..analysis.cycle import cycle_reliability
 from ..analysis.lockup import lockup
 from ..errors import MechtolError
-from ..present.files import save_figure, write_json, write_text
+from ..present.files import save_figure, staged, write_json, write_text
 from ..present.page import csv_tables, report_html
 from ..present.records import comparison_record
 from ..present.render import comparison_figure, comparison_markdown, histogram_figure, pareto_figure
@@ -63,16 +63,24 @@ def run(args) -> int:
     result = compare(model, at, methods=methods, samples=args.samples, seed=args.seed, levels=(3.0, 4.5, 6.0),
                      mc_options={"sampling": args.sampling, "keep_samples": args.format == "html"},
                      sobol_options={"samples": args.sobol_samples, "seed": args.seed})
-    out = Path(args.out)
     failed = {}
     cycles = _cycles(args, model, failed)
+    final = Path(args.out)
+    # the files are written into a staging folder and moved into --out together: an interrupted or
+    # failed report leaves the previous complete one (or none), never a summary without its page
+    with staged(final) as out:
+        files = [final / f.relative_to(out) for f in _write(args, model, result, out, cycles, failed)]
+    if not args.quiet:
+        for f in files:
+            print(f"wrote {f}", file=sys.stderr)
+    return 0
+
+
+def _write(args, model, result, out: Path, cycles: dict, failed: dict) -> list[Path]:
+    """The report's files, written into ``out``."""
     files = [write_json(out / "summary.json", comparison_record(result))]
     if args.format != "markdown":
-        files += _page(args, model, result, out, cycles, failed)
-        if not args.quiet:
-            for f in files:
-                print(f"wrote {f}", file=sys.stderr)
-        return 0
+        return files + _page(args, model, result, out, cycles, failed)
     figure = None
     if result.ellipse is not None or result.ellipsoid is not None:
         figure = "comparison.png"
@@ -94,10 +102,7 @@ def run(args) -> int:
         page = page.rstrip("\n") + "\n\n" + (cycle_markdown(cycles, pictures) if cycles else
                                              f"## Over the cycle\n\nThe cycle probability failed: {failed['cycle']}\n")
     files.append(write_text(out / "report.md", page))
-    if not args.quiet:
-        for f in files:
-            print(f"wrote {f}", file=sys.stderr)
-    return 0
+    return files
 
 
 def _cycles(args, model, failed: dict) -> dict:

@@ -1,19 +1,51 @@
 """Writing results atomically: a temporary file in the same folder, then a rename.
 
 An interrupted run leaves each file either complete or absent, never half
-written; two runs writing different files into one folder do not collide.
+written; two runs writing different files into one folder do not collide. A
+result of several files (a report, a reproduction's folder) is written into a
+staging folder beside it and moved in only when all of it is there
+(:func:`staged`): a run that fails or is interrupted leaves the previous
+complete result, or none, never a summary without its page.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
 from ..errors import OutputError
 
-__all__ = ["write_text", "write_json", "save_figure"]
+__all__ = ["write_text", "write_json", "save_figure", "staged"]
+
+
+@contextlib.contextmanager
+def staged(folder):
+    """A staging folder (yielded) whose files are moved into ``folder`` when the block ends without an
+    error, each by an atomic rename; on an error or an interrupt it is removed and ``folder`` is left as
+    it was. Only the files written go in: the folder's other files stay."""
+    folder = Path(folder)
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}.", suffix=".partial"))
+    except OSError as err:
+        raise OutputError(f"cannot write into {folder.parent}: {err.strerror or err}") from None
+    try:
+        yield staging
+        written = sorted(p for p in staging.rglob("*") if p.is_file() and not p.name.endswith(".tmp"))
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            for path in written:
+                target = folder / path.relative_to(staging)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(path, target)
+        except OSError as err:
+            raise OutputError(f"cannot write into {folder}: {err.strerror or err}") from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
 
 def _atomic(path: Path, write) -> Path:

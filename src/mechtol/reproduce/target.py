@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..errors import MechtolError
 from ..model.problem import load
-from ..present.files import save_figure, write_json, write_text
+from ..present.files import save_figure, staged, write_json, write_text
 
 __all__ = ["Target", "drawing", "public", "problem_file", "load_problem"]
 
@@ -41,15 +41,20 @@ class Target:
     figures: Callable[[dict], dict] = _no_figures
 
     def write(self, result: dict, folder) -> list[Path]:
-        """Write ``summary.json``, the figures and ``README.md`` into ``folder``; return the files."""
+        """Write ``summary.json``, the figures and ``README.md`` into ``folder``; return the files.
+
+        All of them or none: they are drawn into a staging folder and moved in together
+        (:func:`mechtol.present.files.staged`), so an interrupted or failed run leaves no summary
+        without its README."""
         folder = Path(folder)
-        files = [write_json(folder / "summary.json", public(result))]
-        pngs = []
-        for png, figure in self.figures(result).items():
-            files.append(save_figure(figure, folder / png))
-            pngs.append(png)
-        files.append(write_text(folder / "README.md", self.readme(result, pngs)))
-        return files
+        with staged(folder) as stage:
+            names = [write_json(stage / "summary.json", public(result)).name]
+            pngs = []
+            for png, figure in self.figures(result).items():
+                names.append(save_figure(figure, stage / png).name)
+                pngs.append(png)
+            names.append(write_text(stage / "README.md", self.readme(result, pngs)).name)
+        return [folder / name for name in names]
 
 
 def drawing(stem: str, draw: Callable[[dict], object]) -> Callable[[dict], dict]:
