@@ -152,3 +152,17 @@ def test_a_batch_about_an_exact_toggle_is_a_singular_error():
     reference = mechtol.solve(model)
     with pytest.raises(mechtol.SingularError, match="singular at the reference.*unknowns involved: x"):
         mechtol.solver.batch.solve_many(reference, np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["sweep", "slider_crank_motion.toml", "--output", "v", "--sigma", "inf"], "--sigma inf: the sigma level must be a finite"),
+    (["sweep", "slider_crank_motion.toml", "--output", "v", "--sigma", "nan"], "--sigma nan"),
+    (["sweep", "slider_crank_motion.toml", "--output", "v", "--sigma", "0"], "--sigma 0"),
+    (["fit", "data/fig41_links.csv", "--limits", "zz=1,2"], "--limits zz: "),
+], ids=["sigma-inf", "sigma-nan", "sigma-0", "limits-of-no-column"])
+def test_an_option_out_of_its_range_is_one_line_naming_it(problems, capfd, argv, fragment):
+    # issue 38: --sigma inf was an internal error (min() of an empty sequence); --limits for a column
+    # the file lacks was ignored with exit 0
+    argv = [str(problems / a) if a.endswith((".toml", ".csv")) else a for a in argv]
+    err = _one_clear_line(capfd, main(argv))
+    assert fragment in err, err

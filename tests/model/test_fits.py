@@ -221,7 +221,8 @@ def test_a_cached_fit_is_checked_before_it_is_used(tmp_path, monkeypatch, caplog
     monkeypatch.setenv("MECHTOL_CACHE_DIR", str(tmp_path))
     rng = np.random.default_rng(31)
     a, b = rng.normal(10.0, 0.1, 60), rng.normal(20.0, 0.5, 60)
-    fa, fb = fits.fit_cached(a, "a"), fits.fit_cached(b, "b")
+    fa = fits.fit_cached(a, "a")
+    fits.fit_cached(b, "b")
     (entry_a,) = [p for p in (tmp_path / "fits").glob("*.json") if json.loads(p.read_text())["fit"]["mean"] == fa.mean]
     (entry_b,) = [p for p in (tmp_path / "fits").glob("*.json") if p != entry_a]
     assert fits.fit_cached(a, "a") == fa                                  # read back as stored

@@ -76,6 +76,9 @@ def run(args) -> int:
     if unknown:
         raise ArgumentError(f"no column {', '.join(unknown)} in {path} (its columns: {', '.join(header)})")
     limits = _limits(args, path)
+    missing = [name for name in limits if name not in cells]
+    if missing:
+        raise ArgumentError(f"--limits {missing[0]}: {path} has no column {missing[0]} (its columns: {', '.join(header)})")
     record = {"data": str(path), "rows": len(next(iter(cells.values()), [])), "columns": {}, "skipped": {}}
     for column in args.column or header:
         if not any(_number(c) for c in cells[column]):

@@ -63,8 +63,8 @@ def run(args) -> int:
     model, at = load_problem(args)
     if args.samples:
         connect(args)
-    if not args.sigma > 0:
-        raise ArgumentError("--sigma must be positive")
+    if not (args.sigma > 0 and math.isfinite(args.sigma)):
+        raise ArgumentError(f"--sigma {args.sigma:g}: the sigma level must be a finite positive number")
     outputs = None
     if args.point is not None and args.output is not None:
         raise ArgumentError("--point and --output: band one of them")

@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import re
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
 
@@ -40,7 +41,7 @@ from .. import solver_options
 from ..errors import ProblemError, checked_number, did_you_mean, located
 from . import clearances, processes
 from .declarations import _ANGLE_UNITS, unit_scale
-from .rates import Rates, input_rates, rate_scale
+from .rates import LENGTHS, Rates, input_rates, rate_scale
 from .expression import parse, parse_equation, parse_vector_term
 from .spatial import is_spatial, orientation_closure, term_components
 
@@ -502,9 +503,30 @@ def _outputs(model, lookup, on_angle, extension_outputs, vectors, rates):
                 value = parse(out.expr, lookup, candidates=lookup.names, on_angle=on_angle, functions=rates.functions)
                 y.append(value)
                 order = rates.order(value)
-                y_scale.append(rate_scale(out.unit, order, model.length_unit) if order else unit_scale(out.unit))
+                y_scale.append(rate_scale(out.unit, order, model.length_unit, _rated_quantity(model, out.expr))
+                               if order else unit_scale(out.unit))
         parts[out.name] = y[start:]
     return y, y_scale
+
+
+def _rated_quantity(model, expr: str) -> str | None:
+    """What an output ``dt(NAME)`` or ``dt2(NAME)`` is the rate of, where that is known: ``"angle"`` for a
+    name declared in an angle unit, ``"length"`` for one in a length unit or one a loop uses as a
+    vector's magnitude; None for anything else (an expression of several quantities)."""
+    m = re.fullmatch(r"\s*dt2?\s*\(\s*([A-Za-z_]\w*)\s*\)\s*", expr)
+    if m is None:
+        return None
+    name = m.group(1)
+    declared = next((table[name] for table in (model.unknowns, model.inputs, model.parameters) if name in table), None)
+    unit = getattr(declared, "unit", None)
+    if unit in _ANGLE_UNITS:
+        return "angle"
+    if unit in LENGTHS:
+        return "length"
+    magnitude = re.compile(rf"^\s*-?\s*{re.escape(name)}\s*@")
+    if any(isinstance(v, str) and magnitude.match(v) for lp in model.loops for v in (lp.vectors or ())):
+        return "length"
+    return None
 
 
 def _warn_unused(model) -> None:

@@ -179,6 +179,9 @@ def derivation(data: Mapping, *, unit: str | None = None) -> Derivation:
                 if key not in LINK_KEYS:
                     raise ProblemError(f"unknown key '{key}' (allowed: {', '.join(LINK_KEYS)})",
                                        hint=did_you_mean(str(key), LINK_KEYS))
+            if "tols" in e and not isinstance(e["tols"], Mapping):
+                raise ProblemError(f"tols = {e['tols']!r}: tols is a table of the link's own dimensions, "
+                                   f"e.g. tols = {{ {name}_A_B = 0.05 }}", key=f"{name}.tols")
     # the joints proper (not points) on each link, and the graph
     edges = _edges(joints)
     for link in links.values():
@@ -443,11 +446,15 @@ def _tables(data, joints, links, loops, drivers, unit):
                 py = dimension(link, f"{link.name}_{jn}_y", y)
                 link.terms[jn], link.local[jn] = ([f"{px} @ {phi}", f"{py} @ {phi} + 90deg"], (px, py))
     for name, e in links_table.items():
+        own = [d for d in dims if d.startswith(name + "_")]
         for dim in ((e or {}).get("tols") or {}):
-            if dim not in parameters:
-                raise ProblemError(f"tols.{dim}: no dimension of {name} has that name "
-                                   f"({', '.join(d for d in dims if d.startswith(name + '_'))})",
-                                   table="links", key=name, hint=did_you_mean(str(dim), dims))
+            if dim not in parameters or dim not in own:
+                other = next((link for link in links if dim in parameters and dim.startswith(link + "_")
+                              and link != name), None)
+                where = f"it is a dimension of link {other}: give it under [links] {other}" if other else \
+                    f"its dimensions: {', '.join(own) or 'none'}"
+                raise ProblemError(f"tols.{dim}: no dimension of {name} has that name ({where})",
+                                   table="links", key=name, hint=None if other else did_you_mean(str(dim), own))
     ground = links[GROUND]
     parameters = {"origin_x": _round(ground.origin[0]), "origin_y": _round(ground.origin[1]),
                   "ground_angle": {"nominal": _round(math.degrees(ground.angle)), "unit": "deg"}, **parameters}
@@ -513,6 +520,10 @@ def _tables(data, joints, links, loops, drivers, unit):
     for name in user_outputs:
         if name in outputs:
             raise ProblemError(f"'{name}' is an output the joints already give", table="outputs", key=name)
+    for name in (data.get("parameters") or {}):
+        if name in parameters:          # it would silently replace what the drawing gives
+            raise ProblemError(f"'{name}' is a dimension the drawing gives ({_value(parameters[name])}): change "
+                               "the drawing, or set its tolerance under [links] (tols)", table="parameters", key=name)
     tables = {k: v for k, v in data.items() if k not in ("joints", "links")}
     tables["problem"] = problem
     tables["parameters"] = {**parameters, **(data.get("parameters") or {})}
@@ -522,6 +533,12 @@ def _tables(data, joints, links, loops, drivers, unit):
     tables["equations"] = {**equations, **(data.get("equations") or {})}
     tables["outputs"] = {**outputs, **user_outputs}
     return tables, dims, notes
+
+
+def _value(entry) -> str:
+    """A derived parameter's drawn value, for a message."""
+    value = entry.get("nominal") if isinstance(entry, Mapping) else entry
+    return f"drawn {value:g}" if isinstance(value, (int, float)) else "drawn"
 
 
 def _phi(link: str) -> str:

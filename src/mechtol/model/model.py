@@ -47,12 +47,13 @@ from collections.abc import Mapping, Sequence
 from ..errors import MechtolError, ProblemError, checked_number, did_you_mean, located
 from .compiled import CompiledModel
 from .declarations import (CLEARANCE_MODELS, COST_MODELS, FEATURE_KINDS, SPEC_KINDS, Clearance,
-                           Cost, Equation, Feature, Input, Loop, Output, Parameter, Spec, Unknown, unit_scale)
+                           Cost, Equation, Feature, Input, Loop, Output, Parameter, Spec, Unknown, _ANGLE_UNITS,
+                           unit_scale)
 from .distributions import checked_correlation, process_ratio, resolve
 from .expression import check_name
 from .fits import fitted_parameter
 from .processes import declare as declare_process
-from .rates import rate_output, rate_scale
+from .rates import LENGTHS, rate_output, rate_scale
 from .spatial import rotation_factors
 
 __all__ = ["Model", "CompiledModel", "Parameter", "Input", "Unknown", "Output", "Cost", "Spec", "Clearance",
@@ -256,10 +257,14 @@ class Model:
             for rate, what, order in ((speed, "speed", 1), (acceleration, "acceleration", 2)):
                 if rate is not None and not isinstance(rate, str):
                     checked_number(rate, what)
-            if speed_unit is not None:
-                rate_scale(speed_unit, 1, self.length_unit)
-            if acceleration_unit is not None:
-                rate_scale(acceleration_unit, 2, self.length_unit)
+            # an angle's rates in an angle per time; a travel's in a length per time
+            quantity = "angle" if unit in _ANGLE_UNITS else ("length" if unit in LENGTHS else None)
+            for key, rate_unit, order in (("speed_unit", speed_unit, 1), ("acceleration_unit", acceleration_unit, 2)):
+                if rate_unit is not None:
+                    try:
+                        rate_scale(rate_unit, order, self.length_unit, quantity)
+                    except ProblemError as err:
+                        raise ProblemError(f"{key}: {err.message}") from None
             if acceleration is not None and speed is None:
                 raise ProblemError("an acceleration needs its speed: declare speed = ... too")
             if sweep is not None:

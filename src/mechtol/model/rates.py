@@ -33,16 +33,20 @@ LENGTHS = {"um": 1e-6, "mm": 1e-3, "cm": 1e-2, "m": 1.0, "in": 0.0254}
 _RATE = re.compile(r"(?P<of>rad|deg|um|mm|cm|m|in)/s(?P<square>\^2|2)?")
 
 
-def rate_scale(unit: str | None, order: int, length_unit: str | None) -> float:
+def rate_scale(unit: str | None, order: int, length_unit: str | None, quantity: str | None = None) -> float:
     """Factor from a rate in ``unit`` (rad/s, deg/s, rpm, mm/s, m/s^2 ...) to mechtol's internal
     one (rad/s, or the problem's length unit per second; order 2: per second squared). A length rate
     converts to the problem's length unit where both are known, and is taken in it where the
-    problem states none. An unknown unit, or one of the wrong order, is a ProblemError."""
+    problem states none. ``quantity`` (``"angle"`` or ``"length"``, where it is known) is what the
+    rate is of: an angle's rate must be in an angle per time, a length's in a length per time. An
+    unknown unit, one of the wrong order, or of the wrong quantity, is a ProblemError."""
     if unit is None:
         return 1.0
     if unit == "rpm":
         if order != 1:
             raise ProblemError(f"unit 'rpm' is a speed: this is a rate of order {order} (rad/s^2, deg/s^2 ...)")
+        if quantity == "length":
+            raise ProblemError("unit 'rpm' is an angle's speed: this is the rate of a length (mm/s, m/s ...)")
         return 2 * math.pi / 60
     m = _RATE.fullmatch(unit.strip()) if isinstance(unit, str) else None
     if m is None:
@@ -50,6 +54,12 @@ def rate_scale(unit: str | None, order: int, length_unit: str | None) -> float:
     if (2 if m.group("square") else 1) != order:
         raise ProblemError(f"unit {unit!r} is of order {2 if m.group('square') else 1}, this rate of order {order}")
     of = m.group("of")
+    per = "/s^2" if order == 2 else "/s"
+    if quantity == "angle" and of not in _ANGLE_UNITS:
+        raise ProblemError(f"unit {unit!r} is a length's rate: this is the rate of an angle (rad{per}, deg{per}"
+                           + (", rpm)" if order == 1 else ")"))
+    if quantity == "length" and of in _ANGLE_UNITS:
+        raise ProblemError(f"unit {unit!r} is an angle's rate: this is the rate of a length (mm{per}, m{per} ...)")
     if of in _ANGLE_UNITS:
         return _ANGLE_UNITS[of]
     if length_unit in LENGTHS:
