@@ -238,3 +238,10 @@ def test_a_cached_fit_is_checked_before_it_is_used(tmp_path, monkeypatch, caplog
         assert fits.fit_cached(a, "a").std == pytest.approx(fa.std, rel=1e-12)
     assert "checksum" in caplog.text
     assert not list((tmp_path / "fits").glob("*.tmp"))
+
+
+def test_measurements_too_large_to_fit_are_refused():
+    # issue 38: a column near 1e300 ended in an internal IndexError (every family's fit overflowed)
+    x = 1e300 * (1 + 0.01 * np.random.default_rng(4).standard_normal(50))
+    with pytest.raises(ProblemError, match=r"beyond the 1e\+75 a fit can take .*another unit"):
+        fits.fit(x, "r1")

@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from mechtol.errors import OutputError
 from mechtol.present.files import write_json, write_text
 
 
@@ -83,3 +84,20 @@ def test_a_reproduction_is_written_whole_or_not_at_all(tmp_path):
     files = whole.write(whole.compute(), tmp_path / "demo")
     assert sorted(p.name for p in files) == ["README.md", "summary.json"] and all(p.is_file() for p in files)
     assert [p.name for p in tmp_path.iterdir()] == ["demo"]
+
+
+def test_a_device_is_written_into_never_replaced(tmp_path):
+    # issue 38: --out onto a character device said "wrote" and, as root, replaced the device with a
+    # regular file. A device of its own in tmp_path (making one needs root), never the system's
+    import os
+    import stat
+
+    if os.geteuid() != 0:
+        pytest.skip("making a device node needs root")
+    null = tmp_path / "null"
+    os.mknod(null, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    assert write_text(null, "x" * 1000) == null
+    assert stat.S_ISCHR(null.stat().st_mode) and not list(tmp_path.glob(".*.tmp"))
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(OutputError, match="it is a folder"):
+        write_text(tmp_path / "folder", "x")

@@ -247,6 +247,8 @@ def fit(values, name: str = "", *, family: str | None = None, seed: int = 0, tes
         p = _p_value(family, fits[family], x, seed) if test else None
         tested = f"; Anderson-Darling p = {p:.2f} with its parameters estimated" if test else ""
         return Fit(family, fits[family], n, m, s, sk, ku, criteria, p, f"{family}: asked for{tested}", name)
+    if not fits:
+        raise ProblemError(f"{name}: no family could be fitted to these {n} values (each fit failed)")
     ranked = sorted(fits, key=lambda f: criteria[f])
     if "normal" in fits and criteria["normal"] - criteria[ranked[0]] < PARSIMONY:
         ranked.remove("normal")
@@ -323,6 +325,10 @@ def _empirical(x, name, criteria, reason) -> Fit:
                reason + "; no tail beyond the data (smallest and largest measured)", name)
 
 
+#: the largest measurement a fit takes: the fourth moment of 1e75 is 1e300, near a double's limit
+HUGE = 1e75
+
+
 def _checked(values, name) -> np.ndarray:
     x = np.asarray(values, dtype=float)
     if x.ndim != 1 or len(x) < MIN_ROWS:
@@ -332,6 +338,10 @@ def _checked(values, name) -> np.ndarray:
         raise ProblemError(f"{name}: measurement {k + 1} is {x[k]!r}, not a finite number")
     if np.ptp(x) == 0:
         raise ProblemError(f"{name}: every measurement is {x[0]:g}: a constant has no distribution to fit")
+    if np.abs(x).max() > HUGE:          # their squares and moments would overflow every fit
+        k = int(np.argmax(np.abs(x)))
+        raise ProblemError(f"{name}: measurement {k + 1} is {x[k]:g}, beyond the {HUGE:g} a fit can take (its "
+                           "moments overflow): give the column in another unit")
     return x
 
 

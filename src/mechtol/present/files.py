@@ -50,6 +50,16 @@ def staged(folder):
 
 def _atomic(path: Path, write) -> Path:
     path = Path(path)
+    if path.exists() and not path.is_file():
+        if path.is_dir():
+            raise OutputError(f"cannot write {path}: it is a folder")
+        # a device or a pipe (/dev/null, /dev/stdout): written into, never replaced by a file
+        try:
+            with open(path, "wb") as fh:
+                write(fh)
+        except OSError as err:
+            raise OutputError(f"cannot write {path}: {err.strerror or err}") from None
+        return path
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
