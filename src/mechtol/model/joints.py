@@ -71,6 +71,11 @@ __all__ = ["JOINT_TYPES", "Derivation", "derivation", "derive", "check"]
 
 JOINT_TYPES = ("R", "P", "RP")
 JOINT_KEYS = ("type", "at", "links", "angle")
+#: the largest slide direction taken (deg): 1e6 deg keeps 1e-10 deg of a double's digits within a turn
+MAX_ANGLE = 1e6
+#: a drawing must reproduce itself: each joint within this fraction of the mechanism's size of where it
+#: is drawn, from the dimensions as the file holds them (12 digits) at the drawn inputs
+SELF_CONSISTENT = 1e-8
 LINK_KEYS = ("base", "scheme", "tol", "angle_tol", "tols")
 GROUND = "ground"
 
@@ -141,6 +146,9 @@ def _joints(table: Mapping) -> dict[str, Joint]:
                 if "angle" not in e:
                     raise ProblemError(f"a {kind} joint needs angle = its slide direction (deg, in the drawing)")
                 angle = checked_number(e["angle"], "angle")
+                if abs(angle) > MAX_ANGLE:      # a slide direction of 1e17 deg has no digits left within a turn
+                    raise ProblemError(f"angle = {angle:g}: give the slide direction within a turn (|angle| <= "
+                                       f"{MAX_ANGLE:g} deg): beyond it a double has no digits left for the direction")
             elif "angle" in e:
                 raise ProblemError("only a P or RP joint has an angle (its slide direction)")
             if len(links) == 1:
@@ -590,6 +598,39 @@ def derive(data: Mapping, *, unit: str | None = None) -> dict:
     return derivation(data, unit=unit).tables
 
 
+def _reproduces_itself(model) -> None:
+    """Each joint, placed by the derived dimensions (as the file holds them) at the drawn inputs (a
+    Newton step from the drawn angles), where the drawing puts it, within :data:`SELF_CONSISTENT` of
+    the mechanism's size; else the
+    drawing's coordinates are too large for its size (far from the origin: their last digits are
+    the mechanism) and the file is refused rather than solved into another mechanism."""
+    drawn = getattr(model, "derivation", None)
+    if drawn is None:
+        return
+    c = model.compiled
+    lin = [np.array(m, dtype=float) for m in c.linearization(c.nominal, c.guess, c.input_values)]
+    h, y, B, D = lin[0].ravel(), lin[1].ravel(), lin[3], lin[5]
+    try:        # where the solve takes it: a Newton step from the drawing (the loops' gap closed)
+        y = (y - D @ np.linalg.solve(B, h)) / c.y_scale
+    except np.linalg.LinAlgError:
+        return          # singular at the drawing: check() says so next
+    at = {n: np.array(j.at) for n, j in drawn.joints.items()}
+    coords = np.array(list(at.values()))
+    size = float(np.max(np.ptp(coords, axis=0))) if len(coords) > 1 else 0.0
+    worst, where = 0.0, None
+    for name, p in at.items():
+        if f"{name}.x" in c.output_names:
+            q = np.array([y[c.output_names.index(f"{name}.x")], y[c.output_names.index(f"{name}.y")]])
+            if np.linalg.norm(q - p) > worst:
+                worst, where = float(np.linalg.norm(q - p)), name
+    if size > 0 and worst > SELF_CONSISTENT * size:
+        far = float(np.abs(coords).max())
+        raise ProblemError(f"the drawing does not reproduce itself: {where} comes out {worst:.3g} from where it is "
+                           f"drawn, in a mechanism {size:g} across whose coordinates reach {far:g}: too far from "
+                           "the origin for its size (the last digits of the coordinates are the mechanism); move "
+                           "the origin near the mechanism", table="joints", key=where)
+
+
 def check(model) -> None:
     """The check that needs the built model: dh/dU at the drawn configuration (the guesses the drawing
     gives, the inputs at their drawn values) has full rank. A rank below it is over-constrained
@@ -598,6 +639,7 @@ def check(model) -> None:
     c = model.compiled
     if not c.guess.size:
         return
+    _reproduces_itself(model)
     B = np.array(c.linearization(c.nominal, c.guess, c.input_values)[3], dtype=float)
     scale = np.abs(B).max(axis=1, keepdims=True)
     B = B / np.where(scale > 0, scale, 1.0)

@@ -206,8 +206,8 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
         model = _build(data, source, default_name, Path(base) if base is not None else Path.cwd())
         model.check()
         if drawn is not None:
-            joints.check(model)
             model.derivation = drawn
+            joints.check(model)
         return model
     except ProblemError as err:
         raise err.locate(source=source)
