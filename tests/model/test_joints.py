@@ -220,3 +220,29 @@ def test_loops_prints_and_writes_the_vector_loop_form(problems, tmp_path, capsys
     assert "[joints]" not in out.read_text() and "[[loop]]" in out.read_text()
     assert mechtol.solve(derived, at={"theta2": 200}).outputs == pytest.approx(
         mechtol.solve(drawn, at={"theta2": 200}).outputs, abs=1e-12)
+
+
+def test_ten_thousand_joints_derive_in_linear_time_and_the_solve_refuses_up_front(tmp_path, capfd):
+    # issue 38: `mechtol loops` grew faster than quadratically (2 s at 100 joints, 25 s at 400, no answer
+    # at 10,000: a search of every edge per link); a chain of 3,334 dyads, 10,003 joints: the loops are
+    # derived (one per dyad, mobility 1) in linear time (a second or two here; benchmarks time it), and
+    # the solve, whose linear algebra is dense, refuses in one line with the size it takes
+    n = 3334
+    lines = ['[problem]', 'name = "a chain of dyads"', 'length_unit = "mm"', 'tolerance = 0.1', '[joints]',
+             'G0 = { at = [0, 0], links = ["ground", "R0"] }']
+    for i in range(1, n + 1):
+        lines += [f'A{i} = {{ at = [{10.0 * i - 5}, 5.0], links = ["R{i - 1}", "L{i}"] }}',
+                  f'B{i} = {{ at = [{10.0 * i + 2}, 8.0], links = ["L{i}", "R{i}"] }}',
+                  f'G{i} = {{ at = [{10.0 * i}, 0.0], links = ["R{i}", "ground"] }}']
+    lines += ['[inputs]', 'theta = { drives = ["G0", "A1"] }']
+    path = tmp_path / "chain.toml"
+    path.write_text("\n".join(lines) + "\n")
+    model = mechtol.load(path, compile=False)
+    assert len(model.derivation.joints) == 3 * n + 1 and model.derivation.mobility == 1
+    assert len(model.derivation.loops) == n and len(model.unknowns) == 2 * n + 1
+    assert main(["loops", str(path)]) == 0
+    capfd.readouterr()
+    assert main(["solve", str(path)]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and "6,669 unknowns (from the drawing's 10,003 joints)" in err
+    assert "takes at most 2,000 unknowns" in err

@@ -90,10 +90,13 @@ def parse_at(items: list[str]) -> dict[str, float]:
                         lambda old, new: f" ({old:g} and {new:g}): give each input once")
 
 
-def load_problem(args, *, outputs: bool = True):
+def load_problem(args, *, outputs: bool = True, compile: bool = True):
     """Load the problem and check the --at names against its inputs; unless ``outputs`` is False
-    (``mechtol solve``, which shows the unknowns too), the problem must declare an output."""
-    model = load(args.problem)
+    (``mechtol solve``, which shows the unknowns too), the problem must declare an output;
+    ``compile`` False: the declarations only (``mechtol loops``), the --at names not checked."""
+    model = load(args.problem, compile=compile)
+    if not compile:
+        return model, {}
     tolerances = parse_tolerances(getattr(args, "tol", []))
     if tolerances:
         try:

@@ -24,7 +24,9 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    model, _ = load_problem(args, outputs=False)
+    # the drawing's derivation, not compiled: linear in the joints, whatever their number (the
+    # solve of a model that large refuses up front or answers: mechtol solve)
+    model, _ = load_problem(args, outputs=False, compile=False)
     drawn = getattr(model, "derivation", None)
     if drawn is None:
         raise ProblemError("the problem has no [joints]: its loops are the file's own", source=args.problem)

@@ -45,7 +45,10 @@ from .rates import LENGTHS, Rates, input_rates, rate_scale
 from .expression import parse, parse_equation, parse_vector_term
 from .spatial import is_spatial, orientation_closure, term_components
 
-__all__ = ["CompiledModel", "RESIDUAL_FLOOR"]
+__all__ = ["CompiledModel", "RESIDUAL_FLOOR", "MAX_UNKNOWNS"]
+
+#: the most unknowns a model may have: the solver's linear algebra is dense (see CompiledModel)
+MAX_UNKNOWNS = 2000
 
 #: the yardstick of an equation's residual is the size of its terms, sum_j |dh/dz_j z_j|, but at least
 #: this fraction of what they are with every variable at its own magnitude (CompiledModel.x_reference,
@@ -84,6 +87,14 @@ class CompiledModel:
         #: objects built by the analyses from this graph, once per model (key -> object): see memo()
         self.cache: dict = {}
         params, inputs, unknowns = (list(g.values()) for g in (model.parameters, model.inputs, model.unknowns))
+        if len(unknowns) > MAX_UNKNOWNS:
+            # refused before anything is built: past this the dense Jacobians and their factorisations
+            # take minutes and gigabytes (2,000 unknowns: about 30 s and 4 GiB on 2 cores)
+            size = f"{len(unknowns):,} unknowns" + (f" (from the drawing's {len(model.derivation.joints):,} joints)"
+                                                      if getattr(model, "derivation", None) is not None else "")
+            raise ProblemError(f"{size}: mechtol's solver is dense and takes at most {MAX_UNKNOWNS:,} unknowns (this "
+                               f"one would need about {4 * (len(unknowns) / 2000) ** 2:.0f} GiB); analyse a part of the "
+                               "mechanism, or give the rest as fixed dimensions")
         planar = clearances.planar_names(model)
         #: X: the declared parameters, then the two components of each block (clearances.py)
         block_names = [f"{n}.{axis}" for n in planar for axis in "xy"]

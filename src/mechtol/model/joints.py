@@ -201,8 +201,9 @@ def derivation(data: Mapping, *, unit: str | None = None) -> Derivation:
                                "of another link)", **where)
     _frames(links, joints, links_table)
     loops = _cycles(links, edges)
+    reached = _reached(links, edges)            # once: a search per link made 10^4 joints take hours
     for link in links.values():
-        if link.name != GROUND and link.name not in _reached(links, edges):
+        if link.name != GROUND and link.name not in reached:
             raise ProblemError(f"link {link.name} is not connected to the ground", table="joints",
                                key=link.joints[0])
     n = len(links)
@@ -237,15 +238,24 @@ def _edges(joints) -> list:
     return out
 
 
+def _adjacency(edges) -> dict:
+    """link -> [(edge index, joint, the other link)], in the edges' order."""
+    out: dict = {}
+    for e, (j, a, b) in enumerate(edges):
+        out.setdefault(a, []).append((e, j, b))
+        out.setdefault(b, []).append((e, j, a))
+    return out
+
+
 def _reached(links, edges) -> set:
+    """The links connected to the ground (one pass over the adjacency: linear in the joints)."""
+    adjacent = _adjacency(edges)
     seen, todo = {GROUND}, [GROUND]
     while todo:
-        x = todo.pop()
-        for _, a, b in edges:
-            for u, v in ((a, b), (b, a)):
-                if u == x and v not in seen:
-                    seen.add(v)
-                    todo.append(v)
+        for _, _, v in adjacent.get(todo.pop(), ()):
+            if v not in seen:
+                seen.add(v)
+                todo.append(v)
     return seen
 
 
@@ -296,31 +306,35 @@ def _frames(links, joints, links_table):
 def _cycles(links, edges) -> list:
     """A cycle basis of the link graph: for each edge off a breadth-first spanning tree from the ground,
     its fundamental cycle as [(link, joint entered by, joint left by), ...]."""
-    parent = {GROUND: None}
+    # the same tree and cycles as a search that scans every edge for each link, in linear time: the
+    # adjacency lists keep the edges' order, so each link's parent is the one that search finds
+    parent, depth = {GROUND: None}, {GROUND: 0}
     order, tree = [GROUND], set()
+    adjacent = _adjacency(edges)
     k = 0
     while k < len(order):
         x = order[k]
         k += 1
-        for e, (j, a, b) in enumerate(edges):
-            for u, v in ((a, b), (b, a)):
-                if u == x and v not in parent:
-                    parent[v] = (u, j)
-                    tree.add(e)
-                    order.append(v)
+        for e, j, v in adjacent.get(x, ()):
+            if v not in parent:
+                parent[v] = (x, j)
+                depth[v] = depth[x] + 1
+                tree.add(e)
+                order.append(v)
     cycles = []
     for e, (j, a, b) in enumerate(edges):
         if e in tree or a not in parent or b not in parent:
             continue
-        def up(x):
-            path = [x]
-            while parent[path[-1]] is not None:
-                path.append(parent[path[-1]][0])
-            return path
-        pa, pb = up(a), up(b)
-        common = next(x for x in pa if x in pb)
-        down = pb[:pb.index(common)]                # b ... (below common)
-        rise = pa[:pa.index(common) + 1]            # a ... common
+        pa, pb = [a], [b]                            # up the tree from each end to where they meet
+        while depth[pa[-1]] > depth[pb[-1]]:
+            pa.append(parent[pa[-1]][0])
+        while depth[pb[-1]] > depth[pa[-1]]:
+            pb.append(parent[pb[-1]][0])
+        while pa[-1] != pb[-1]:
+            pa.append(parent[pa[-1]][0])
+            pb.append(parent[pb[-1]][0])
+        down = pb[:-1]                              # b ... (below the link where they meet, pa[-1])
+        rise = pa                                   # a ... that link
         # walk a -> common -> b through the tree, then back to a across j
         route = rise + list(reversed(down))          # a, ..., common, ..., b
         joints_between = []
@@ -560,16 +574,16 @@ def _negate(term: str) -> str:
 
 def _paths(links, joints) -> dict:
     """Each link's route from the ground through the breadth-first tree: [(link, entry joint, exit joint)]."""
-    edges = _edges(joints)
+    adjacent = _adjacency(_edges(joints))       # the edges' order kept: the same tree as scanning them all
     route = {GROUND: []}
-    todo = [GROUND]
-    while todo:
-        x = todo.pop(0)
-        for j, a, b in edges:
-            for u, v in ((a, b), (b, a)):
-                if u == x and v not in route:
-                    route[v] = route[x] + [(x, j)]
-                    todo.append(v)
+    todo, k = [GROUND], 0
+    while k < len(todo):
+        x = todo[k]
+        k += 1
+        for _, j, v in adjacent.get(x, ()):
+            if v not in route:
+                route[v] = route[x] + [(x, j)]
+                todo.append(v)
     return route
 
 

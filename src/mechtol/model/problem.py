@@ -79,7 +79,7 @@ _ENTRY_KEYS = {
 }
 
 
-def load(path: str | os.PathLike) -> Model:
+def load(path: str | os.PathLike, *, compile: bool = True) -> Model:
     r"""Load a problem file into a checked :class:`Model`.
 
     Reads the file as UTF-8 TOML (format v1, ``docs/problem-format.md``) and builds the model
@@ -92,6 +92,9 @@ def load(path: str | os.PathLike) -> Model:
     ----------
     path : str or os.PathLike
         The problem file (``.toml``).
+    compile : bool, default True
+        False: the declarations only, not compiled (``mechtol loops``, which shows what a drawing
+        derives however large it is); the first analysis compiles it and raises what it finds.
 
     Returns
     -------
@@ -127,11 +130,11 @@ def load(path: str | os.PathLike) -> Model:
         raise ProblemError(f"cannot read the problem file: {err.strerror}", source=str(path)) from None
     except UnicodeDecodeError as err:
         raise ProblemError(f"not UTF-8 text: {err.reason} at byte {err.start}", source=str(path)) from None
-    return loads(text, source=str(path), default_name=path.stem, base=path.parent)
+    return loads(text, source=str(path), default_name=path.stem, base=path.parent, compile=compile)
 
 
 def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
-          base: str | os.PathLike | None = None) -> Model:
+          base: str | os.PathLike | None = None, compile: bool = True) -> Model:
     r"""Load a problem from TOML text; see :func:`load`.
 
     Parses the text (TOML, format v1, ``docs/problem-format.md``), checks every table and key,
@@ -151,6 +154,8 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
     base : str or os.PathLike, optional
         The folder the files a problem names (its measurements) are relative to
         (default: the current one).
+    compile : bool, default True
+        As :func:`load`'s.
 
     Returns
     -------
@@ -204,10 +209,12 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
             drawn = joints.derivation(data)
             data = drawn.tables
         model = _build(data, source, default_name, Path(base) if base is not None else Path.cwd())
-        model.check()
         if drawn is not None:
             model.derivation = drawn
-            joints.check(model)
+        if compile:
+            model.check()
+            if drawn is not None:
+                joints.check(model)
         return model
     except ProblemError as err:
         raise err.locate(source=source)
