@@ -245,3 +245,15 @@ def test_measurements_too_large_to_fit_are_refused():
     x = 1e300 * (1 + 0.01 * np.random.default_rng(4).standard_normal(50))
     with pytest.raises(ProblemError, match=r"beyond the 1e\+75 a fit can take .*another unit"):
         fits.fit(x, "r1")
+
+
+def test_a_large_column_is_tested_on_a_sample_of_it():
+    # issue 38: the Anderson-Darling test's parametric bootstrap refitted every resample at full size
+    # (10^6 rows: over a minute, 7 GiB); above GOF_ROWS it runs on a seeded random sample, and says so
+    x = np.random.default_rng(41).normal(10.0, 0.1, 3 * fits.GOF_ROWS)
+    f = fits.fit(x, "r1", family="normal")
+    assert f"on a random {fits.GOF_ROWS:,} of the {3 * fits.GOF_ROWS:,} measurements" in f.reason
+    assert 0.0 <= f.p_value <= 1.0
+    assert f.mean == pytest.approx(np.mean(x), rel=1e-12)             # the fit itself takes every row
+    small = fits.fit(x[:200], "r1", family="normal")
+    assert "random" not in small.reason

@@ -189,9 +189,23 @@ def _mle(family, x):
     return params, 2 * k - 2 * loglike
 
 
+#: the most measurements the Anderson-Darling test is run on: a larger column is tested on a seeded
+#: random sample of this many (the parametric bootstrap refits each of its samples, which on 10^6 rows
+#: took a minute; and on so many rows the test finds every family wanting for deviations of no
+#: consequence to a tolerance)
+GOF_ROWS = 2000
+
+
+def _on(n: int) -> str:
+    """How many rows the test was run on, where not all of them."""
+    return f" (on a random {GOF_ROWS:,} of the {n:,} measurements)" if n > GOF_ROWS else ""
+
+
 def _p_value(family, params, x, seed) -> float:
     from scipy import stats
 
+    if len(x) > GOF_ROWS:
+        x = np.random.default_rng(np.random.SeedSequence((seed, 2))).choice(x, GOF_ROWS, replace=False)
     dist, fixed = _scipy(family)
     known = {"loc": 0.0} if "floc" in fixed else {}
     # each bootstrap sample's fit starts from this one's: the same answer, found sooner
@@ -245,7 +259,7 @@ def fit(values, name: str = "", *, family: str | None = None, seed: int = 0, tes
             raise ProblemError(f"{name}: the {family} family cannot be fitted to these {n} values")
         m, s, sk, ku = _moments(family, fits[family], x)
         p = _p_value(family, fits[family], x, seed) if test else None
-        tested = f"; Anderson-Darling p = {p:.2f} with its parameters estimated" if test else ""
+        tested = f"; Anderson-Darling p = {p:.2f} with its parameters estimated{_on(n)}" if test else ""
         return Fit(family, fits[family], n, m, s, sk, ku, criteria, p, f"{family}: asked for{tested}", name)
     if not fits:
         raise ProblemError(f"{name}: no family could be fitted to these {n} values (each fit failed)")
@@ -264,7 +278,7 @@ def fit(values, name: str = "", *, family: str | None = None, seed: int = 0, tes
             extra = f"; rejected first: {', '.join(rejected)}" if rejected else ""
             return Fit(f, fits[f], n, m, s, sk, ku, criteria, p,
                        f"{f} {lead} (AIC: {why}); Anderson-Darling p = {p:.2f} with its parameters "
-                       f"estimated{extra}", name)
+                       f"estimated{_on(n)}{extra}", name)
         rejected.append(f"{f} (p = {p:.2f})")
     if n >= EMPIRICAL_FROM:
         return _empirical(x, name, criteria, f"empirical: every family is rejected at {ALPHA:g} "
