@@ -225,7 +225,8 @@ def test_a_cached_fit_is_checked_before_it_is_used(tmp_path, monkeypatch, caplog
     fits.fit_cached(b, "b")
     (entry_a,) = [p for p in (tmp_path / "fits").glob("*.json") if json.loads(p.read_text())["fit"]["mean"] == fa.mean]
     (entry_b,) = [p for p in (tmp_path / "fits").glob("*.json") if p != entry_a]
-    assert fits.fit_cached(a, "a") == fa                                  # read back as stored
+    back = fits.fit_cached(a, "a")
+    assert back == fa and list(back.criteria) == list(fa.criteria)        # read back as computed, in order
     entry_a.write_text(entry_b.read_text())                               # another column's fit here
     with caplog.at_level("WARNING", logger="mechtol.model.fits"):
         again = fits.fit_cached(a, "a")

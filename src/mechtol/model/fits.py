@@ -309,7 +309,7 @@ def fit_cached(values, name: str = "", *, family: str | None = None, seed: int =
         # and the checksum of the fit it stores (an edited entry does not match it): either way refitted
         try:
             entry = json.loads(text)
-            body = json.dumps(entry["fit"], sort_keys=True)
+            body = json.dumps(entry["fit"])          # json keeps the order: the text written, again
             if entry["key"] != key or entry["sha256"] != hashlib.sha256(body.encode()).hexdigest():
                 raise ValueError("its key or checksum does not match")
             stored = dict(entry["fit"])
@@ -321,7 +321,8 @@ def fit_cached(values, name: str = "", *, family: str | None = None, seed: int =
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        body = json.dumps(asdict(result), sort_keys=True)
+        # in the fit's own order (a fit read back must be the fit computed, its dicts' order too)
+        body = json.dumps(asdict(result))
         tmp.write_text(json.dumps({"key": key, "sha256": hashlib.sha256(body.encode()).hexdigest(),
                                    "fit": json.loads(body)}))
         os.replace(tmp, path)
