@@ -166,3 +166,14 @@ def test_an_option_out_of_its_range_is_one_line_naming_it(problems, capfd, argv,
     argv = [str(problems / a) if a.endswith((".toml", ".csv")) else a for a in argv]
     err = _one_clear_line(capfd, main(argv))
     assert fragment in err, err
+
+
+def test_an_import_name_that_is_not_utf8_is_one_line(tmp_path, capfd):
+    # issue 38: a --name of bytes that are not UTF-8 (the shell passes them as surrogates) was an
+    # internal UnicodeEncodeError when the file was written
+    source = tmp_path / "fourbar.pyslvs"
+    source.write_text("M[J[R, P[0.0, 0.0], L[ground, L1]], J[R, P[10, 0], L[L1, L2]], J[R, P[35, 30], L[L2, L3]], "
+                      "J[R, P[50, 0], L[ground, L3]]]", encoding="utf-8")
+    err = _one_clear_line(capfd, main(["import", "pyslvs", str(source), "--input", "0,1", "--name", "a\udcffb",
+                                       "--out", str(tmp_path / "f.toml")]))
+    assert "--name: not UTF-8 text" in err and not (tmp_path / "f.toml").exists()

@@ -78,6 +78,12 @@ def _pairs(items) -> list[tuple[int, int]]:
 
 
 def run(args) -> int:
+    for option, value in (("--name", args.name), ("--unit", args.unit)):
+        try:        # text that goes into the file: bytes the shell passed that are not UTF-8 cannot
+            if value is not None:
+                value.encode("utf-8")
+        except UnicodeEncodeError:
+            raise ArgumentError(f"{option}: not UTF-8 text (the problem file is written in UTF-8)") from None
     text, filename = source_text(args.source, args.format)
     label = filename or ("the Pyslvs expression" if args.format == "pyslvs" else "the PMKS text")
     tolerance = args.tolerance
