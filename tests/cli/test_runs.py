@@ -220,3 +220,24 @@ def test_an_interrupt_at_any_instant_ends_in_one_line(problems, tmp_path, comman
     assert run.returncode == 130, err
     assert err.decode().splitlines() == ["mechtol: interrupted"], err
     assert not list((tmp_path / "cache").glob("**/*.tmp"))
+
+
+def test_a_pin_already_in_the_environment_does_not_stop_the_others(tmp_path):
+    # issue 38, item 5: a machine whose environment sets OPENBLAS_CORETYPE=Haswell (the pin's own
+    # value) made reference_platform give up altogether, so reproduce ran numpy's AVX-512 loops and
+    # the step at x86-64-v4 and rewrote results/ in their last digits. A variable set to another value
+    # is still the user's choice.
+    import os
+
+    from mechtol.reproduce.environment import PLATFORM_VARIABLE, _PINS, reference_platform
+
+    env = {k: v for k, v in os.environ.items() if k not in (*_PINS, PLATFORM_VARIABLE)}
+    pins = reference_platform(env)
+    if pins is None:
+        pytest.skip("not Linux on an x86-64 with AVX2 and FMA: there is nothing to pin")
+    assert reference_platform({**env, "OPENBLAS_CORETYPE": "Haswell"}) == pins
+    assert reference_platform({**env, "OPENBLAS_CORETYPE": "SkylakeX"}) is None
+    out = tmp_path / "pinned"
+    subprocess.run([*MECHTOL, "reproduce", "appendix-a", "--out", str(out), "--quiet"],
+                   env={**env, "OPENBLAS_CORETYPE": "Haswell"}, check=True, timeout=300)
+    assert json.loads((out / "environment.json").read_text())["numpy_cpu_features"] == ["X86_V3"]

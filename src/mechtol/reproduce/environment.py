@@ -42,7 +42,7 @@ def reference_platform(environ=None) -> dict | None:
     """The environment variables that make this machine compute as the :data:`REFERENCE` platform
     (numpy's dispatch above X86_V3 disabled, OpenBLAS's Haswell kernels, the step at x86-64-v3),
     or None where that is not to be done: not Linux on x86-64, a CPU without AVX2 and FMA (it cannot
-    run those kernels), the variables already set (by the user, or by an earlier pinning), or
+    run those kernels), one of the variables set to another value (by the user), an earlier pinning, or
     ``MECHTOL_REPRODUCE_PLATFORM=native``. Only features the CPU has are disabled (numpy refuses
     to disable others).
 
@@ -50,7 +50,7 @@ def reference_platform(environ=None) -> dict | None:
     True
     """
     environ = dict(os.environ if environ is None else environ)
-    if environ.get(PLATFORM_VARIABLE) or any(environ.get(v) for v in _PINS):
+    if environ.get(PLATFORM_VARIABLE):
         return None
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         return None
@@ -67,6 +67,11 @@ def reference_platform(environ=None) -> dict | None:
     disable = [f for f in above if found.get(f)]
     if disable:
         pins["NPY_DISABLE_CPU_FEATURES"] = " ".join(disable)
+    # a variable the user set to something else is the user's choice; one already set to the pin's
+    # value (a machine whose environment sets OPENBLAS_CORETYPE=Haswell) is no reason to leave the
+    # others unpinned, which let numpy run its AVX-512 kernels and the step build for x86-64-v4
+    if any(environ.get(v) and environ[v] != pins.get(v) for v in _PINS):
+        return None
     return pins
 
 
