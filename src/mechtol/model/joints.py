@@ -625,7 +625,8 @@ def _reproduces_itself(model) -> None:
     lin = [np.array(m, dtype=float) for m in c.linearization(c.nominal, c.guess, c.input_values)]
     h, y, B, D = lin[0].ravel(), lin[1].ravel(), lin[3], lin[5]
     try:        # where the solve takes it: a Newton step from the drawing (the loops' gap closed)
-        y = (y - D @ np.linalg.solve(B, h)) / c.y_scale
+        with np.errstate(all="ignore"):         # a drawing of 1e308: an overflow is a failure to reproduce
+            y = (y - D @ np.linalg.solve(B, h)) / c.y_scale
     except np.linalg.LinAlgError:
         return          # singular at the drawing: check() says so next
     at = {n: np.array(j.at) for n, j in drawn.joints.items()}
@@ -635,8 +636,10 @@ def _reproduces_itself(model) -> None:
     for name, p in at.items():
         if f"{name}.x" in c.output_names:
             q = np.array([y[c.output_names.index(f"{name}.x")], y[c.output_names.index(f"{name}.y")]])
-            if np.linalg.norm(q - p) > worst:
-                worst, where = float(np.linalg.norm(q - p)), name
+            with np.errstate(all="ignore"):
+                off = float(np.hypot(*(q - p)))
+            if not off <= worst:            # a NaN or an infinity is as far as can be
+                worst, where = (off if np.isfinite(off) else float("inf")), name
     if size > 0 and worst > SELF_CONSISTENT * size:
         far = float(np.abs(coords).max())
         raise ProblemError(f"the drawing does not reproduce itself: {where} comes out {worst:.3g} from where it is "
