@@ -15,13 +15,15 @@ the position it analyses: a :class:`Solution` (or, over a motion cycle, a :class
 """
 
 from ._version import __version__
-from .errors import (AllocationError, ArgumentError, AssemblyError, ConvergenceError, MechtolError, ProblemError,
-                     SingularError, SolveError)
 
 # The analyses are imported when first used (PEP 562), not with the package: ``import mechtol`` and
 # the command line's first instants stay light, so that a Ctrl-C at any moment of a command is its
-# own (mechtol.cli) and not a traceback from inside an import. Each name -> the module that holds it.
+# own (mechtol.cli) and not a traceback from inside an import (the errors too: they import numpy,
+# which python -m mechtol would otherwise import before its handling starts). Each name -> the module
+# that holds it.
 _LAZY = {
+    **{name: "errors" for name in ("AllocationError", "ArgumentError", "AssemblyError", "ConvergenceError",
+                                   "MechtolError", "ProblemError", "SingularError", "SolveError")},
     "Allocation": "analysis.allocation",
     "allocate": "analysis.allocation",
     "verify": "analysis.allocation",

@@ -12,7 +12,9 @@ import argparse
 import ctypes
 import logging
 import os
+import signal
 import sys
+import threading
 import traceback
 import warnings
 
@@ -96,17 +98,58 @@ def _as_the_reference(argv: list[str]) -> None:
         return
     sys.stdout.flush()
     sys.stderr.flush()
-    os.execve(sys.executable, [sys.executable, "-m", "mechtol", *argv], {**os.environ, **pins})
+    # a Ctrl-C while the new process starts (Python, its imports: before main's handling is in place)
+    # waits: the signal mask is kept across exec, and main unblocks it inside its handling
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        os.execve(sys.executable, [sys.executable, "-m", "mechtol", *argv], {**os.environ, **pins})
+    finally:            # reached only where the exec failed: this process goes on, interruptible again
+        _deliver_held_interrupts()
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal error, 130
     interrupted: a Ctrl-C at any moment, the imports of the first second included)."""
     try:
+        _deliver_held_interrupts()
         return _main(argv)
+    except Exception as err:     # an interrupt in disguise (an import, CasADi) before _main's own handling
+        if not interrupted(err):
+            raise
+        print("mechtol: interrupted", file=sys.stderr)
+        if argv is None:
+            _exit_interrupted()
+        return 130
     except KeyboardInterrupt:
         print("mechtol: interrupted", file=sys.stderr)
+        if argv is None:
+            _exit_interrupted()
         return 130
+
+
+def _exit_interrupted() -> None:
+    """End the command-line process with status 130 now. Left to the interpreter's shutdown, an
+    interrupt that arrived inside an import or across reproduce's exec could still be counted as
+    unhandled there, and the process end by the signal (status -2) after saying it was interrupted.
+    The exit functions run first (the temporary cache folder's removal among them)."""
+    import atexit
+
+    try:
+        atexit._run_exitfuncs()
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+
+
+def _deliver_held_interrupts() -> None:
+    """SIGINT unblocked if it arrived blocked (:func:`_as_the_reference` blocks it across its exec): one
+    sent meanwhile is delivered now, inside main's handling. Only in the main thread, only where the
+    platform has signal masks."""
+    if hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread():
+        if signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, set()):
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _main(argv: list[str] | None) -> int:
