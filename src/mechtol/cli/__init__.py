@@ -113,7 +113,10 @@ def main(argv: list[str] | None = None) -> int:
     interrupted: a Ctrl-C at any moment, the imports of the first second included)."""
     try:
         _deliver_held_interrupts()
-        return _main(argv)
+        code = _main(argv)
+        if code == 130 and argv is None:        # interrupted, and said so: end as below
+            _exit_interrupted()
+        return code
     except Exception as err:     # an interrupt in disguise (an import, CasADi) before _main's own handling
         if not interrupted(err):
             raise
