@@ -612,17 +612,17 @@ def derive(data: Mapping, *, unit: str | None = None) -> dict:
     return derivation(data, unit=unit).tables
 
 
-def _reproduces_itself(model) -> None:
+def _reproduces_itself(model, lin) -> None:
     """Each joint, placed by the derived dimensions (as the file holds them) at the drawn inputs (a
     Newton step from the drawn angles), where the drawing puts it, within :data:`SELF_CONSISTENT` of
     the mechanism's size; else the
     drawing's coordinates are too large for its size (far from the origin: their last digits are
-    the mechanism) and the file is refused rather than solved into another mechanism."""
+    the mechanism) and the file is refused rather than solved into another mechanism. ``lin``: the
+    linearization's outputs at the drawing, as :func:`check` evaluated them."""
     drawn = getattr(model, "derivation", None)
     if drawn is None:
         return
     c = model.compiled
-    lin = [np.array(m, dtype=float) for m in c.linearization(c.nominal, c.guess, c.input_values)]
     h, y, B, D = lin[0].ravel(), lin[1].ravel(), lin[3], lin[5]
     try:        # where the solve takes it: a Newton step from the drawing (the loops' gap closed)
         with np.errstate(all="ignore"):         # a drawing of 1e308: an overflow is a failure to reproduce
@@ -656,8 +656,10 @@ def check(model) -> None:
     c = model.compiled
     if not c.guess.size:
         return
-    _reproduces_itself(model)
-    B = np.array(c.linearization(c.nominal, c.guess, c.input_values)[3], dtype=float)
+    # one evaluation at the drawing for both checks
+    lin = [np.array(m, dtype=float) for m in c.linearization(c.nominal, c.guess, c.input_values)]
+    _reproduces_itself(model, lin)
+    B = lin[3]
     scale = np.abs(B).max(axis=1, keepdims=True)
     B = B / np.where(scale > 0, scale, 1.0)
     s, vt = np.linalg.svd(B)[1:]
