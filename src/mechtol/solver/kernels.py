@@ -145,10 +145,23 @@ def _scratch(folder: Path, why: str) -> Path:
     return _SCRATCH[0]
 
 
+_WRITABLE: dict = {}          # folder -> why it cannot be written (None: it can), tried once a run
+
+
 def _usable(folder: Path) -> str | None:
-    """Why ``folder`` cannot hold the cache (None: it can): made if missing, and written to."""
+    """Why ``folder`` cannot hold the cache (None: it can): made if missing (every call: it may have been
+    removed since), and written to (once per folder and process: every compile asks)."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        return err.strerror or type(err).__name__
+    if folder not in _WRITABLE:
+        _WRITABLE[folder] = _probe(folder)
+    return _WRITABLE[folder]
+
+
+def _probe(folder: Path) -> str | None:
+    try:
         probe = folder / f".probe.{os.getpid()}.tmp"
         probe.write_bytes(b"")
         probe.unlink()
