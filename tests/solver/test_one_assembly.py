@@ -97,18 +97,24 @@ def test_solve_at_agrees_with_the_sweep(problems, jansen):
             assert alone.y == pytest.approx(cycle.y[k], abs=1e-7), (path, v)
 
 
+def _fourbar(name, *, g, r, p, q, theta, phi, psi=100):
+    """A four-bar by its loop: ground g, crank r at theta (deg), coupler p at phi, rocker q at psi."""
+    m = mechtol.Model(name)
+    for key, value in (("g", g), ("r", r), ("p", p), ("q", q)):
+        m.parameter(key, value)
+    m.input("theta", theta, unit="deg")
+    m.unknown("phi", phi, unit="deg")
+    m.unknown("psi", psi, unit="deg")
+    m.loop(["r @ theta", "p @ phi", "-q @ psi", "-g @ 0"])
+    return m
+
+
 def test_a_dead_point_between_is_named_not_crossed():
     # a four-bar that is not Grashof (ground 4, crank 3, coupler 2, rocker 2.5: s + l = 6 > p + q = 4.5):
     # its crank swings between dead points where coupler and rocker line up, |A - O4| = p + q, i.e.
     # 16 + 9 - 24 cos(theta) = 4.5^2: theta = +-78.58 deg. Asked for 120 deg from the drawing at 30 deg,
     # it stops at the dead point instead of answering on the other assembly
-    m = mechtol.Model("triple rocker")
-    for name, value in (("g", 4.0), ("r", 3.0), ("p", 2.0), ("q", 2.5)):
-        m.parameter(name, value)
-    m.input("theta", 30, unit="deg")
-    m.unknown("phi", 60, unit="deg")
-    m.unknown("psi", 100, unit="deg")
-    m.loop(["r @ theta", "p @ phi", "-q @ psi", "-g @ 0"])
+    m = _fourbar("triple rocker", g=4.0, r=3.0, p=2.0, q=2.5, theta=30, phi=60)
     m.output("psi", expr="psi", unit="deg")
     dead = math.degrees(math.acos((16 + 9 - 4.5**2) / 24))
     with pytest.raises(AssemblyError) as err:
@@ -135,13 +141,7 @@ def test_a_partial_driver_is_not_taken_round_modulo_a_turn(tmp_path):
 
 def test_each_closure_has_its_assembly_sense():
     # the four-bar's dyad (coupler, rocker): its determinant changes sign between the two assemblies
-    m = mechtol.Model("four-bar")
-    for name, value in (("g", 4.0), ("r", 1.0), ("p", 3.0), ("q", 2.5)):
-        m.parameter(name, value)
-    m.input("theta", 60, unit="deg")
-    m.unknown("phi", 30, unit="deg")
-    m.unknown("psi", 100, unit="deg")
-    m.loop(["r @ theta", "p @ phi", "-q @ psi", "-g @ 0"])
+    m = _fourbar("four-bar", g=4.0, r=1.0, p=3.0, q=2.5, theta=60, phi=30)
     up = mechtol.solve(m)
     down = mechtol.solve(m, guess={"phi": -30, "psi": -100})
     c = m.compiled
