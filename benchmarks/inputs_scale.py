@@ -11,6 +11,7 @@ them), their ratio (10 for a command linear in its input), and the larger run's 
 
 from __future__ import annotations
 
+import os
 import platform
 import resource
 import subprocess
@@ -55,7 +56,10 @@ def timed(argv) -> tuple[float, float]:
 
 
 def main() -> None:
-    print(f"CPU: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
+    sys.path.insert(0, str(Path(__file__).parent))
+    from run import cpu_line          # the CPU line every benchmark prints
+
+    print(f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; {cpu_line()}")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         rows = []

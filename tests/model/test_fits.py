@@ -258,3 +258,53 @@ def test_a_large_column_is_tested_on_a_sample_of_it():
     assert f.mean == pytest.approx(np.mean(x), rel=1e-12)             # the fit itself takes every row
     small = fits.fit(x[:200], "r1", family="normal")
     assert "random" not in small.reason
+
+
+# the polish's parameters p (fits._GRADIENTS) at a point inside each family's support
+_AT = {"johnson_su": (0.4, math.log(1.6), 0.2, math.log(0.9)),
+       "johnson_sb": (0.3, math.log(1.3), -4.0, 4.5),
+       "weibull": (math.log(2.5), -6.0, math.log(3.1))}
+
+
+@pytest.mark.parametrize("family", sorted(_AT))
+def test_the_polish_gradient_is_the_central_difference_of_scipys_likelihood(family):
+    # the gradient is hand-written; scipy's logpdf, an independent formula, is differentiated here by
+    # central differences (step 1e-6: truncation ~1e-12, rounding ~1e-10 on a mean of order 1)
+    y = np.random.default_rng(7).standard_normal(5000)
+    nll, _, from_p = fits._GRADIENTS[family]
+    dist, _ = fits._scipy(family)
+
+    def scipys(p):
+        return -float(np.mean(dist.logpdf(y, *from_p(*p))))
+
+    value, grad = nll(_AT[family], y)
+    assert value == pytest.approx(scipys(_AT[family]), rel=1e-12)
+    h = 1e-6
+    for i in range(len(grad)):
+        up, down = list(_AT[family]), list(_AT[family])
+        up[i] += h
+        down[i] -= h
+        assert grad[i] == pytest.approx((scipys(up) - scipys(down)) / (2 * h), rel=1e-6, abs=1e-8)
+
+
+@pytest.mark.parametrize("family, draw", [
+    ("johnson_su", lambda rng, n: stats.johnsonsu.rvs(0.8, 1.7, loc=2.0, scale=0.3, size=n, random_state=rng)),
+    ("johnson_sb", lambda rng, n: stats.johnsonsb.rvs(0.5, 1.2, loc=1.0, scale=2.0, size=n, random_state=rng)),
+    ("weibull", lambda rng, n: stats.weibull_min.rvs(2.2, loc=5.0, scale=0.4, size=n, random_state=rng)),
+    ("johnson_su", lambda rng, n: rng.normal(10.0, 0.1, n)),
+])
+def test_a_large_column_is_fitted_at_least_as_well_as_scipy_fits_all_of_it(family, draw):
+    # issue 38: on 10^6 rows scipy's Nelder-Mead took 4-13 s per family (22 s in all); above
+    # POLISH_FROM the fit starts on a sample and is polished on every row. Its likelihood must be at
+    # least scipy's own full fit's, less 0.01 (an AIC 0.02 worse: a fifth of the 0.1 the AIC is printed
+    # to; on the normal column the Johnson SU's likelihood is flat towards its normal limit, b -> inf)
+    x = draw(np.random.default_rng(5), 5 * fits.POLISH_FROM)
+    dist, fixed = fits._scipy(family)
+    polished = fits._polished(family, x, 0)
+    assert polished is not None
+    with np.errstate(all="ignore"):
+        ours = float(np.sum(dist.logpdf(x, *polished)))
+        scipys = float(np.sum(dist.logpdf(x, *dist.fit(x, **fixed))))
+    assert ours >= scipys - 0.01
+    got = fits.fit(x, "r1", family=family, test=False)
+    assert got.params == polished and got.criteria[family] == pytest.approx(2 * len(polished) - 2 * ours)

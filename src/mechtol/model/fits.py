@@ -8,7 +8,9 @@ Akaike's information criterion (AIC = 2k - 2 ln L), prefers the normal where it 
 :data:`PARSIMONY` of the best (the data cannot tell them apart), and keeps the first in that order
 that an Anderson-Darling goodness-of-fit test does not reject at 5 %, its p-value from
 scipy.stats.goodness_of_fit (a parametric bootstrap that refits each sample, so it allows for the
-estimated parameters). The :class:`Fit` says what it chose and why.
+estimated parameters). The :class:`Fit` says what it chose and why. A large column (from
+:data:`POLISH_FROM` rows) is fitted by scipy on a seeded random sample of it and polished on every row
+with the log-likelihood's exact gradient (10^6 rows in seconds); the test runs on :data:`GOF_ROWS`.
 
 A fitted parameter's mean is the fit's (a shift from the nominal value, as ``shift`` is), its sigma
 the fit's, and its tolerance, for the methods that need one (the DLM worst case, vertices,
@@ -47,7 +49,7 @@ from .declarations import Parameter, unit_scale
 
 __all__ = ["Fit", "fit", "fit_cached", "fitted_parameter", "FAMILIES", "read_columns", "numeric_column",
            "copula_correlation", "bootstrap",
-           "MIN_ROWS", "EMPIRICAL_FROM"]
+           "MIN_ROWS", "EMPIRICAL_FROM", "POLISH_FROM", "GOF_ROWS"]
 
 #: the fitted families, in the order they are preferred at equal merit
 FAMILIES = ("normal", "lognormal", "weibull", "johnson_su", "johnson_sb", "empirical")
@@ -61,7 +63,7 @@ PARSIMONY = 2.0
 ALPHA = 0.05
 GOF_SAMPLES = 99
 #: the version of the fitting rules: a cached fit made under other rules is made again
-RULES = 1
+RULES = 2
 
 logger = logging.getLogger(__name__)
 
@@ -168,12 +170,14 @@ def _scipy(family):
             "johnson_sb": (stats.johnsonsb, {})}[family]
 
 
-def _mle(family, x):
+def _mle(family, x, seed=0):
     """(params, AIC) of one family, or None where it cannot be fitted."""
     dist, fixed = _scipy(family)
     try:
         with np.errstate(all="ignore"):
-            params = tuple(float(v) for v in dist.fit(x, **fixed))
+            params = _polished(family, x, seed) if family in _GRADIENTS and len(x) >= POLISH_FROM else None
+            if params is None:
+                params = tuple(float(v) for v in dist.fit(x, **fixed))
             loglike = float(np.sum(dist.logpdf(x, *params)))
     except (ValueError, RuntimeError, FloatingPointError):
         return None
@@ -187,6 +191,118 @@ def _mle(family, x):
         return None
     k = len(params) - len(fixed)
     return params, 2 * k - 2 * loglike
+
+
+#: from this many measurements on, a family's maximum likelihood starts from scipy's fit to a seeded
+#: random POLISH_FROM of them and is polished on all of them by L-BFGS-B with the log-likelihood's
+#: exact gradient (:data:`_GRADIENTS`). scipy's Nelder-Mead on every row took 4-13 s per family on
+#: 10^6 rows; the polish takes a few dozen passes over the data and ends at the same optimum or a
+#: better one (the suite holds it to scipy's on 10^5 rows). The likelihood the AIC is made of is
+#: scipy's, at the polished parameters.
+POLISH_FROM = 20_000
+#: the polish's most iterations: where a family's likelihood keeps rising towards a limit it never
+#: reaches (a Johnson SB whose support grows without end on unbounded data), its AIC is that of the
+#: parameters reached, as it is where scipy's Nelder-Mead stops at its own limit
+MAX_POLISH = 300
+#: the polish stops where an iteration raises the log-likelihood of all the rows by less than about this
+#: (its objective is the mean over the rows, of order 1 on standardized data): a thousandth of what
+#: the AIC is printed to. A tolerance 10^4 times looser stopped 28 short on 10^6 normal rows.
+POLISH_GAIN = 1e-7
+_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+def _jsu(p, y):
+    """Mean negative log-likelihood of a Johnson SU and its gradient in p = (a, log b, loc, log scale)."""
+    a, lb, loc, ls = p
+    b, scale = math.exp(lb), math.exp(ls)
+    z = (y - loc) / scale
+    q2 = 1.0 + z * z
+    s = np.arcsinh(z)
+    r = a + b * s
+    ll = lb - ls - _HALF_LOG_2PI - 0.5 * np.log(q2) - 0.5 * r * r
+    dz = -z / q2 - r * b / np.sqrt(q2)               # d ll / dz
+    grad = (-r, 1.0 - r * b * s, -dz / scale, -1.0 - z * dz)
+    return -float(np.mean(ll)), -np.array([np.mean(g) for g in grad])
+
+
+def _jsb(p, y):
+    """The same for a Johnson SB in p = (a, log b, lo, hi), its support (lo, hi) = (loc, loc + scale)."""
+    a, lb, lo, hi = p
+    b, scale = math.exp(lb), hi - lo
+    below, above = y - lo, hi - y
+    lbelow, labove = np.log(below), np.log(above)
+    r = a + b * (lbelow - labove)
+    ll = lb + math.log(scale) - _HALF_LOG_2PI - lbelow - labove - 0.5 * r * r
+    grad = (-r, 1.0 - r * b * (lbelow - labove), (1.0 + r * b) / below - 1.0 / scale,
+            1.0 / scale - (1.0 - r * b) / above)
+    return -float(np.mean(ll)), -np.array([np.mean(g) for g in grad])
+
+
+def _weibull(p, y):
+    """The same for a three-parameter Weibull in p = (log c, loc, log scale)."""
+    lc, loc, ls = p
+    c, scale = math.exp(lc), math.exp(ls)
+    z = (y - loc) / scale
+    t = np.log(z)
+    zc = np.exp(c * t)
+    ll = lc - ls + (c - 1.0) * t - zc
+    grad = (1.0 + c * t * (1.0 - zc), ((c - 1.0) - c * zc) / (-scale * z), c * (zc - 1.0))
+    return -float(np.mean(ll)), -np.array([np.mean(g) for g in grad])
+
+
+#: per family: (mean negative log-likelihood and its gradient, scipy's parameters -> p, p -> scipy's)
+_GRADIENTS = {
+    "johnson_su": (_jsu, lambda a, b, loc, s: (a, math.log(b), loc, math.log(s)),
+                   lambda a, lb, loc, ls: (a, math.exp(lb), loc, math.exp(ls))),
+    "johnson_sb": (_jsb, lambda a, b, loc, s: (a, math.log(b), loc, loc + s),
+                   lambda a, lb, lo, hi: (a, math.exp(lb), lo, hi - lo)),
+    "weibull": (_weibull, lambda c, loc, s: (math.log(c), loc, math.log(s)),
+                lambda lc, loc, ls: (math.exp(lc), loc, math.exp(ls))),
+}
+
+
+def _polished(family, x, seed):
+    """scipy's parameters of ``family`` for all of ``x``: fitted to a random POLISH_FROM of them and
+    polished on all (POLISH_FROM); None where the start cannot be fitted or the polish fails."""
+    from scipy import optimize
+
+    dist, fixed = _scipy(family)
+    sample = np.random.default_rng(np.random.SeedSequence((seed, 3))).choice(x, POLISH_FROM, replace=False)
+    start = tuple(float(v) for v in dist.fit(sample, **fixed))
+    # on standardized data (shapes unchanged; loc and scale in units of the data's sigma)
+    m, s = float(np.mean(x)), float(np.std(x))
+    y = (x - m) / s
+    nll, to_p, from_p = _GRADIENTS[family]
+    *shapes, loc, scale = start
+    p0 = list(to_p(*shapes, (loc - m) / s, scale / s))
+    gap = 1e-9                          # a support's end stays this far outside the data (sigmas)
+    lo_, hi_ = float(y.min()), float(y.max())
+    bounds = [(None, None)] * len(p0)
+    if family == "weibull":             # the support starts at loc, below every measurement
+        p0[1] = min(p0[1], lo_ - 0.01)
+        bounds[1] = (None, lo_ - gap)
+    if family == "johnson_sb":          # the support (lo, hi) holds every measurement
+        p0[2], p0[3] = min(p0[2], lo_ - 0.01), max(p0[3], hi_ + 0.01)
+        bounds[2], bounds[3] = (None, lo_ - gap), (hi_ + gap, None)
+    starts = [p0]
+    if family == "johnson_su":
+        # a Johnson SU's skewness has the sign of -a, and the two signs meet only at its normal limit
+        # (b -> inf): a start with the sample's sign cannot cross to the other, which all the data may
+        # prefer (a nearly symmetric column). The start mirrored about the data's mean is polished too.
+        starts.append([-p0[0], p0[1], -p0[2], p0[3]])
+    best = None
+    for p in starts:
+        res = optimize.minimize(nll, p, args=(y,), jac=True, method="L-BFGS-B", bounds=bounds,
+                                options={"maxiter": MAX_POLISH, "ftol": POLISH_GAIN / len(y), "gtol": 1e-10})
+        if not np.all(np.isfinite(res.x)) or not math.isfinite(res.fun) or res.fun > nll(p, y)[0]:
+            logger.debug("a %s polish failed (%s)", family, res.message)
+        elif best is None or res.fun < best.fun:
+            best = res
+    if best is None:
+        return None
+    res = best
+    *shapes, loc, scale = from_p(*res.x)
+    return (*shapes, m + s * loc, s * scale)
 
 
 #: the most measurements the Anderson-Darling test is run on: a larger column is tested on a seeded
@@ -248,7 +364,7 @@ def fit(values, name: str = "", *, family: str | None = None, seed: int = 0, tes
         if f == "empirical":
             criteria[f] = None
             continue
-        got = _mle(f, x)
+        got = _mle(f, x, seed)
         criteria[f] = None if got is None else got[1]
         if got is not None:
             fits[f] = got[0]
@@ -388,6 +504,12 @@ def read_columns(path) -> tuple[list[str], dict[str, list[str]]]:
 
 def numeric_column(cells: list[str], name: str) -> np.ndarray:
     """A column's cells as numbers; a cell that is not a finite number is a ProblemError naming it."""
+    try:                        # numpy parses as float() does; only a column that fails is read cell by cell
+        out = np.array(cells, dtype=float)
+        if np.all(np.isfinite(out)):
+            return out
+    except ValueError:
+        pass
     out = np.empty(len(cells))
     for k, cell in enumerate(cells):
         try:
@@ -414,15 +536,13 @@ def copula_correlation(columns: dict[str, np.ndarray]) -> dict[tuple[str, str], 
 
 def _ranks(x) -> np.ndarray:
     """Average ranks (ties share theirs)."""
+    x = np.asarray(x)
     order = np.argsort(x, kind="mergesort")
+    values = x[order]
+    starts = np.flatnonzero(np.r_[True, values[1:] != values[:-1]])    # each run of equal values
+    ends = np.r_[starts[1:], len(x)]
     ranks = np.empty(len(x))
-    ranks[order] = np.arange(1, len(x) + 1)
-    values = np.asarray(x)[order]
-    start = 0
-    for k in range(1, len(x) + 1):
-        if k == len(x) or values[k] != values[start]:
-            ranks[order[start:k]] = (start + 1 + k) / 2.0
-            start = k
+    ranks[order] = np.repeat((starts + 1 + ends) / 2.0, ends - starts)
     return ranks
 
 
