@@ -94,8 +94,7 @@ def closures(c) -> Closures:
 
 def _build_closures(c) -> Closures:
     names = c.names.equations
-    n_u = c.U.shape[0] // (1 + c.rate_order)
-    n_h = c.h.shape[0] // (1 + c.rate_order)
+    n_u = n_h = c.n_positions                 # the positions' equations and unknowns, before rates and forces
     loops = {lp.name: terms for lp, terms in c.loop_terms()}
     at = (c.nominal, c.guess, c.input_values)          # the drawing: where rigidity is checked
     slacks, labels = [], []

@@ -40,7 +40,7 @@ import numpy as np
 from .. import solver_options
 from ..errors import ProblemError, checked_number, did_you_mean, located
 from . import clearances, processes
-from .declarations import _ANGLE_UNITS, unit_scale
+from .declarations import _ANGLE_UNITS, Unknown, unit_scale
 from .rates import LENGTHS, Rates, input_rates, rate_scale
 from .expression import parse, parse_equation, parse_vector_term
 from .spatial import is_spatial, orientation_closure, term_components
@@ -100,8 +100,13 @@ class CompiledModel:
         block_names = [f"{n}.{axis}" for n in planar for axis in "xy"]
         self.X = casadi.vertcat(_symbols(params), *[casadi.SX.sym(n) for n in block_names])
         self.q, self.U = (_symbols(items) for items in (inputs, unknowns))
+        #: the equilibrium's unknowns (forces, moments, efforts: mechtol.model.forces), after the rates in U
+        statics = model.statics
+        self._force_unknowns = [Unknown(n, 0.0, u) for n, u in statics.unknowns] if statics is not None else []
+        F = _symbols(self._force_unknowns)
         angles: list = []        # expressions used as angles: to catch degrees written without unit
-        base = {item.name: vec[k] for vec, items in ((self.X, params), (self.q, inputs), (self.U, unknowns))
+        base = {item.name: vec[k] for vec, items in ((self.X, params), (self.q, inputs), (self.U, unknowns),
+                                                     (F, self._force_unknowns))
                 for k, item in enumerate(items)}
         processes.effective(model, base)        # a dimension a shared process offset moves: its own + the offsets
         lookup = _Scope(base, model.derived_exprs, on_angle=angles.append, parameters=tuple(model.parameters))
@@ -115,17 +120,34 @@ class CompiledModel:
         h, eq_names, eq_where, extension_outputs = _equations(model, lookup, angles.append, vectors)
         rates = Rates(self.U, self.q)
         y, y_scale = _outputs(model, lookup, angles.append, extension_outputs, vectors, rates)
+        #: a mechanism with mass whose input declares its speed is dynamic: Newton-Euler at that speed
+        self.dynamic = statics is not None and statics.has_mass and any(i.speed is not None for i in inputs)
+        equilibrium = []
+        if statics is not None:
+            components = [cname for out in model.outputs.values() for cname in out.components]
+            where_y = {cname: k for k, cname in enumerate(components)}
+
+            def point(joint):
+                return y[where_y[f"{joint}.x"]], y[where_y[f"{joint}.y"]]
+
+            equilibrium = statics.equations(lookup, point, rates.d2 if self.dynamic else None)
         h = casadi.vertcat(*h) if h else casadi.SX(0, 1)
         y = casadi.vertcat(*y) if y else casadi.SX(0, 1)
         #: the highest time derivative the outputs take (0: none); the unknowns' rates, dt(u) and
         #: dt2(u), are then unknowns too, solving the equations' own derivatives dt(h) = 0, dt2(h) = 0
-        self.rate_order = rates.order(y)
+        self.rate_order = max(rates.order(y), 2 if self.dynamic else 0)
+        for k in range(y.shape[0]):
+            if rates.order(y[k]) and F.shape[0] and casadi.depends_on(y[k], F):
+                raise ProblemError("the time derivative of a force is not given (only positions have rates)",
+                                   table="outputs")
         #: each output row's own highest time derivative (0: a position, 1: a velocity, 2: an acceleration)
         self.output_rate_orders = tuple(rates.order(y[i]) for i in range(y.shape[0]))
+        #: the position unknowns (before their rates and the forces) and the equations that close them
+        self.n_positions = len(unknowns)
         unknown_names, rate_units = [u.name for u in unknowns], []
         if self.rate_order:
             h, added = rates.augment(h, self.rate_order)
-            speeds = input_rates(model, lookup, rates, casadi.vertcat(y, h))
+            speeds = input_rates(model, lookup, rates, casadi.vertcat(y, h, *[e for _, _, e in equilibrium]))
             for k in range(1, self.rate_order + 1):
                 prefix = "dt" if k == 1 else "dt2"
                 eq_where += eq_where[:len(eq_names)]
@@ -134,10 +156,19 @@ class CompiledModel:
             eq_names = eq_names + [f"{'dt' if k == 1 else 'dt2'}({n})" for k in range(1, self.rate_order + 1)
                                    for n in eq_names]
             self.U = added
+        #: the equations and unknowns of the motion (positions and their rates): the forces come after
+        self.n_motion = self.U.shape[0]
+        if equilibrium:
+            h = casadi.vertcat(h, *[e for _, _, e in equilibrium])
+            eq_names = eq_names + [n for n, _, _ in equilibrium]
+            eq_where = eq_where + [w for _, w, _ in equilibrium]
+            self.U = casadi.vertcat(self.U, F)
+            unknown_names += [u.name for u in self._force_unknowns]
+        if self.rate_order:
             h = casadi.substitute(h, casadi.vertcat(rates.qd, rates.qdd), speeds)
             y = casadi.substitute(y, casadi.vertcat(rates.qd, rates.qdd), speeds)
         #: the declared unit of each unknown, a rate's its unknown's per second ('' where none)
-        self.unknown_units = tuple([u.unit for u in unknowns] + rate_units)
+        self.unknown_units = tuple([u.unit for u in unknowns] + rate_units + [u.unit for u in self._force_unknowns])
         self.names = _Names(
             parameters=tuple(p.name for p in params) + tuple(block_names),
             inputs=tuple(i.name for i in inputs),
@@ -166,11 +197,12 @@ class CompiledModel:
         self.x_scale = np.array([unit_scale(p.unit) for p in params] + [1.0] * n_blk)
         self.q_scale = np.array([unit_scale(i.unit) for i in inputs])
         #: a rate dt(u) is in u's declared unit per second (deg/s for an angle in degrees)
-        self.u_scale = np.array([unit_scale(u.unit) for u in unknowns] * (1 + self.rate_order))
+        n_f = len(self._force_unknowns)
+        self.u_scale = np.array([unit_scale(u.unit) for u in unknowns] * (1 + self.rate_order) + [1.0] * n_f)
         self.y_scale = np.array(y_scale)
         #: unknowns declared in degrees: reported wrapped to (-180, 180] (never their rates)
-        self.angle_unknowns = np.array([u.unit == "deg" for u in unknowns] + [False] * len(unknowns) * self.rate_order,
-                                       dtype=bool)
+        self.angle_unknowns = np.array([u.unit == "deg" for u in unknowns] + [False] * len(unknowns) * self.rate_order
+                                       + [False] * n_f, dtype=bool)
 
         #: the parameters' means (nominal plus shift): every analysis is centred there
         zeros = [0.0] * n_blk
@@ -204,7 +236,7 @@ class CompiledModel:
                                  if self.X.shape[0] else [], dtype=bool)
         self.input_values = np.array([i.value for i in inputs]) * self.q_scale
         #: the guesses; a rate's is 0 (its equations are linear in it: Newton's first step solves them)
-        self.guess = np.array([u.guess for u in unknowns] + [0.0] * len(unknowns) * self.rate_order) * self.u_scale
+        self.guess = np.array([u.guess for u in unknowns] + [0.0] * (len(unknowns) * self.rate_order + n_f)) * self.u_scale
         # each variable's own magnitude (internal units), the floor of the residual's yardstick (see
         # RESIDUAL_FLOOR): a parameter's mean, an unknown's guess, an input's value or sweep ends, at least
         # a radian for an angle; an unknown's rate takes its unknown's (per second)
@@ -221,7 +253,9 @@ class CompiledModel:
             if u_ref[k] == 0 and u.unit is not None and u.unit not in _ANGLE_UNITS:
                 same = [abs(p.mean) * unit_scale(p.unit) for p in params if p.unit == u.unit]
                 u_ref[k] = max(same, default=0.0)
-        self.u_reference = np.tile(np.where(angle, np.maximum(u_ref, 1.0), u_ref), 1 + self.rate_order)
+        # a force's: the largest declared load (N), at least 1 (unloaded and massless, every force vanishes)
+        self.u_reference = np.concatenate([np.tile(np.where(angle, np.maximum(u_ref, 1.0), u_ref), 1 + self.rate_order),
+                                           np.full(n_f, self.model.statics.reference if n_f else 1.0)])
 
     def _functions(self, B) -> None:
         """The Functions every analysis shares (``B`` = dh/dU, already built)."""
@@ -249,7 +283,7 @@ class CompiledModel:
         #: a part of the mechanism that closes on the ones before it (a dyad of a linkage, a drive, a
         #: lock); the sign of each block's determinant is that closure's assembly sense, which
         #: continuation keeps (mechtol.solver.newton.orientation)
-        self.closures = _closures(B.sparsity()) if U.shape[0] else ()
+        self.closures = _closures(B[:self.n_motion, :self.n_motion].sparsity()) if self.n_motion else ()
         self.residual = casadi.Function("residual", [X, U, q], [self.h], xuq, ["h"])
         self.output = casadi.Function("output", [X, U, q], [self.y], xuq, ["y"])
         self.linearization = casadi.Function(

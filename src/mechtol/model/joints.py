@@ -65,6 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ProblemError, checked_number, did_you_mean, located
+from . import forces
 from .iso2768 import iso2768
 
 __all__ = ["JOINT_TYPES", "Derivation", "derivation", "derive", "check"]
@@ -112,6 +113,8 @@ class Derivation:
     joints: dict
     point: str | None
     notes: list
+    #: the loads and masses (:class:`mechtol.model.forces.Statics`), None where the file has none
+    statics: object = None
 
 
 def _joints(table: Mapping) -> dict[str, Joint]:
@@ -222,7 +225,14 @@ def derivation(data: Mapping, *, unit: str | None = None) -> Derivation:
                            table="inputs")
     tables, dims, notes = _tables(data, joints, links, loops, drivers, unit)
     point = _point(problem.get("point"), joints)
-    return Derivation(tables, loops, mobility, tuple(drivers), tuple(dims), joints, point, notes)
+    taken = {n for t in ("parameters", "inputs", "unknowns", "derived") for n in (tables.get(t) or {})}
+    statics, fixed = forces.statics(data, joints, links, edges, drivers, unit, taken)
+    for name in fixed:
+        if name in tables["parameters"]:
+            raise ProblemError(f"'{name}' names the value of a load or a mass: rename the parameter", table="parameters",
+                               key=name)
+    tables["parameters"].update(fixed)
+    return Derivation(tables, loops, mobility, tuple(drivers), tuple(dims), joints, point, notes, statics)
 
 
 def _edges(joints) -> list:
@@ -546,7 +556,7 @@ def _tables(data, joints, links, loops, drivers, unit):
         if name in parameters:          # it would silently replace what the drawing gives
             raise ProblemError(f"'{name}' is a dimension the drawing gives ({_value(parameters[name])}): change "
                                "the drawing, or set its tolerance under [links] (tols)", table="parameters", key=name)
-    tables = {k: v for k, v in data.items() if k not in ("joints", "links")}
+    tables = {k: v for k, v in data.items() if k not in ("joints", "links", "mass", "loads")}
     tables["problem"] = problem
     tables["parameters"] = {**parameters, **(data.get("parameters") or {})}
     tables["inputs"] = inputs

@@ -177,6 +177,9 @@ class Model:
         #: joints with play and geometric tolerance zones: named vector terms of loops and outputs
         self.clearances: dict[str, Clearance] = {}
         self.features: dict[str, Feature] = {}
+        #: the loads and masses of a mechanism as drawn (:class:`mechtol.model.forces.Statics`): its
+        #: equilibrium is solved with the position (None: no forces)
+        self.statics = None
         self._compiled: CompiledModel | None = None
 
     # -- declaring -----------------------------------------------------------------
@@ -584,6 +587,16 @@ class Model:
                 unit_scale(unit)
             self.outputs[name] = Output(name, unit=unit, extension=index)
         self.extensions.append(builder)
+        self._compiled = None
+
+    def attach_statics(self, statics) -> None:
+        """Solve the equilibrium of ``statics`` (:func:`mechtol.model.forces.statics`) with the
+        position: its unknowns join U after the rates, its outputs (efforts, joint forces) join y."""
+        for name, expr, unit in statics.outputs:
+            if name in self.outputs:
+                raise ProblemError(f"output '{name}' is declared twice", table="outputs", key=name)
+            self.outputs[name] = Output(name, expr, unit=unit)
+        self.statics = statics
         self._compiled = None
 
     @property

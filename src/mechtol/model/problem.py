@@ -64,7 +64,7 @@ TABLES = {
 #: the tables of a mechanism described by its joints (:mod:`mechtol.model.joints`), turned into the
 #: others before the model is built; with them [problem] also takes ``tolerance`` and ``point``, and
 #: an input ``drives``
-JOINT_TABLES = ("joints", "links")
+JOINT_TABLES = ("joints", "links", "mass", "loads")
 _ENTRY_KEYS = {
     "parameters": ("nominal", "tol", "sigma", "distribution", "unit", "shift", "tol_minus", "tol_plus",
                    "cp", "cpk", "data", "column", "family"),
@@ -211,6 +211,8 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
         model = _build(data, source, default_name, Path(base) if base is not None else Path.cwd())
         if drawn is not None:
             model.derivation = drawn
+            if drawn.statics is not None:
+                model.attach_statics(drawn.statics)
         if compile:
             model.check()
             if drawn is not None:
@@ -258,6 +260,10 @@ def _build(data: Mapping, source: str, default_name: str, base: Path) -> Model:
     _known_tables(data)
     for name in JOINT_TABLES:
         if name in data:
+            if name in ("mass", "loads"):
+                raise ProblemError(f"[{name}]: forces are found for a mechanism as drawn, its links joined at [joints]; "
+                                   "a file written as vector loops has no links to put a mass or a load on (its "
+                                   "vectors are not bodies): describe it by its joints", table=name)
             raise ProblemError(f"[{name}] describes a mechanism by its joints: it needs a [joints] table", table=name)
     head = _table(data, "problem")
     _check_keys(head, TABLES["problem"], "problem")

@@ -245,7 +245,7 @@ def _yardsticks(c, U: np.ndarray, tangent: np.ndarray) -> np.ndarray:
     the path, and their declared guesses (c.u_reference): a slider's travel against the travels, a
     frame's displacements against the largest of them, never a quantity against its own value near 0;
     0 (not counted) for the unknowns' rates, which do not decide an assembly."""
-    n = c.U.shape[0] // (1 + c.rate_order)
+    n = c.n_positions
     ref = np.zeros(U.shape[0])
     end = np.abs(U[:n] + tangent[:n]) if np.all(np.isfinite(tangent[:n])) else np.zeros(n)
     size = np.maximum(np.maximum(np.abs(U[:n]), end), c.u_reference[:n])
