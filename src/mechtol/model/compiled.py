@@ -130,7 +130,8 @@ class CompiledModel:
             def point(joint):
                 return y[where_y[f"{joint}.x"]], y[where_y[f"{joint}.y"]]
 
-            equilibrium = statics.equations(lookup, point, rates.d2 if self.dynamic else None)
+            equilibrium, work = statics.equations(lookup, point, rates.d2 if self.dynamic else None)
+            h_positions, U_positions = casadi.vertcat(*h), self.U
         h = casadi.vertcat(*h) if h else casadi.SX(0, 1)
         y = casadi.vertcat(*y) if y else casadi.SX(0, 1)
         #: the highest time derivative the outputs take (0: none); the unknowns' rates, dt(u) and
@@ -164,9 +165,25 @@ class CompiledModel:
             eq_where = eq_where + [w for _, w, _ in equilibrium]
             self.U = casadi.vertcat(self.U, F)
             unknown_names += [u.name for u in self._force_unknowns]
+        efforts = []
+        if equilibrium:
+            # the efforts a second way (virtual work, forces.Statics.virtual_work): points moved along
+            # the mechanism, dU/dq = -B^-1 dh/dq of the position equations
+            dU = -casadi.solve(casadi.jacobian(h_positions, U_positions), casadi.jacobian(h_positions, self.q))
+
+            def velocity(e):
+                e = casadi.SX(e)
+                return casadi.mtimes(casadi.jacobian(e, U_positions), dU) + casadi.jacobian(e, self.q)
+
+            efforts = statics.virtual_work(work, [i.name for i in inputs], velocity)
         if self.rate_order:
             h = casadi.substitute(h, casadi.vertcat(rates.qd, rates.qdd), speeds)
             y = casadi.substitute(y, casadi.vertcat(rates.qd, rates.qdd), speeds)
+            efforts = [casadi.substitute(e, casadi.vertcat(rates.qd, rates.qdd), speeds) for e in efforts]
+        #: each driver's effort by virtual work (internal units: N*m per rad, N), a Function of (X, U, q)
+        #: (None without forces): mechtol.forces' check of the equilibrium's efforts
+        self.virtual_work = (casadi.Function("virtual_work", [self.X, self.U, self.q], [casadi.vertcat(*efforts)],
+                                             ["X", "U", "q"], ["effort"]) if efforts else None)
         #: the declared unit of each unknown, a rate's its unknown's per second ('' where none)
         self.unknown_units = tuple([u.unit for u in unknowns] + rate_units + [u.unit for u in self._force_unknowns])
         self.names = _Names(

@@ -114,9 +114,10 @@ class Statics:
         return any(b.m is not None for b in self.bodies)
 
     def equations(self, lookup, point, accelerate):
-        """[(name, (table, key), SX)]: three per moving link. ``point(joint)`` is a joint's position
-        (2 SX, length unit), ``accelerate(e)`` the second time derivative of an expression, or None
-        where the model is quasi-static."""
+        """([(name, (table, key), SX)], work): three equations per moving link, and the forces that do
+        work for :meth:`virtual_work`. ``point(joint)`` is a joint's position (2 SX, length unit),
+        ``accelerate(e)`` the second time derivative of an expression, or None where the model is
+        quasi-static."""
         L = self.metres
 
         def sx(text, where):
@@ -150,9 +151,14 @@ class Statics:
                 gx, gy = (sx(v, ("mass", b.name)) for v in b.G)
                 refs[b.name] = local(b.name, gx, gy)
 
-        def apply(link, fx, fy, at=None, moment=None):
+        #: the forces and moments that do work (loads, weights, d'Alembert's inertia): virtual_work
+        self_work = []
+
+        def apply(link, fx, fy, at=None, moment=None, works=False):
             if link == GROUND or link not in totals:
                 return
+            if works:
+                self_work.append((link, fx, fy, at, moment))
             t = totals[link]
             t[0] += fx
             t[1] += fy
@@ -196,38 +202,56 @@ class Statics:
                 else:
                     ends.append(local(link, casadi.SX(spec[1]), casadi.SX(spec[2])))
             if load.kind == "force":
-                apply(load.on[0], values[0], values[1], ends[0])
+                apply(load.on[0], values[0], values[1], ends[0], works=True)
             elif load.kind == "moment":
-                apply(load.on[0], 0, 0, None, values[0])
+                apply(load.on[0], 0, 0, None, values[0], works=True)
             elif load.kind == "along":
                 pair = next(p for p in self.pairs if p.joint == load.at[0][1] and p.kind in ("P", "RP"))
                 theta = phi[pair.frm] + lookup(pair.slot)
-                apply(pair.to, values[0] * casadi.cos(theta), values[0] * casadi.sin(theta), ends[0])
+                apply(pair.to, values[0] * casadi.cos(theta), values[0] * casadi.sin(theta), ends[0], works=True)
             else:                                       # a spring: tension k (length - free length)
                 dx, dy = ends[1][0] - ends[0][0], ends[1][1] - ends[0][1]
                 length = casadi.sqrt(dx * dx + dy * dy)
                 tension = values[0] * L * (length - values[1])
                 ux, uy = dx / length, dy / length
-                apply(load.on[0], tension * ux, tension * uy, ends[0])
-                apply(load.on[1], -tension * ux, -tension * uy, ends[1])
+                apply(load.on[0], tension * ux, tension * uy, ends[0], works=True)
+                apply(load.on[1], -tension * ux, -tension * uy, ends[1], works=True)
         if self.gravity is not None:
             gx, gy = (sx(v, ("loads", "gravity")) for v in self.gravity)
         out = []
         for b in self.bodies:
-            t = totals[b.name]
             if b.m is not None:
                 m, inertia = sx(b.m, ("mass", b.name)), sx(b.I, ("mass", b.name))
                 if self.gravity is not None:
-                    t[0] += m * gx
-                    t[1] += m * gy
-                if accelerate is not None:
+                    apply(b.name, m * gx, m * gy, refs[b.name], works=True)
+                if accelerate is not None:          # d'Alembert's inertia force and moment, at G
                     ax, ay = (L * accelerate(c) for c in refs[b.name])
-                    t[0] -= m * ax
-                    t[1] -= m * ay
-                    t[2] -= inertia * accelerate(phi[b.name])
-            for axis, value in zip(LINK_FORCE_EQUATIONS, t):
+                    apply(b.name, -m * ax, -m * ay, refs[b.name], -inertia * accelerate(phi[b.name]), works=True)
+            for axis, value in zip(LINK_FORCE_EQUATIONS, totals[b.name]):
                 out.append((f"{b.name}.{axis}", ("mass" if b.m is not None else "joints", b.name), casadi.SX(value)))
-        return out
+        return out, (self_work, phi)
+
+    def virtual_work(self, work, inputs, velocity):
+        """Each driver's effort by the principle of virtual work (d'Alembert's, where the model is
+        dynamic): effort_k = -sum (F . dP/dq_k + M dphi/dq_k) over the loads, the weights and the
+        inertia forces and moments, the joints' reactions doing none. A second way to the efforts,
+        from the same graph's position derivatives, not from the equilibrium's solve. ``velocity(e)``
+        is d e/d q (one entry per input) along the mechanism (dU/dq = -B^-1 dh/dq); ``work`` is
+        what :meth:`equations` returned with them, ``inputs`` the inputs' names in q's order."""
+        work, phi = work
+        L = self.metres
+        efforts = []
+        for name, *_ in self.drivers:
+            k = list(inputs).index(name)
+            total = casadi.SX(0)
+            for on, fx, fy, at, moment in work:
+                if at is not None:
+                    vx, vy = (velocity(c)[k] for c in at)
+                    total += L * (fx * vx + fy * vy)
+                if moment is not None:
+                    total += moment * velocity(phi[on])[k]
+            efforts.append(-total)
+        return efforts
 
 
 def _value(value, name: str, unit: str, parameters: dict, where: str, *, positive=False) -> str:

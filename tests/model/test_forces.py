@@ -1,0 +1,231 @@
+"""Forces (issue 39): the driving effort and the pin forces of mechanisms as drawn, against an
+independent Newton-Euler solution written here in numpy (closed-form kinematics, the links' free
+bodies assembled by hand), not through mechtol's graph."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import mechtol
+from mechtol.errors import ProblemError
+
+ANGLES = range(0, 360, 30)
+MM = 1e-3
+
+
+def cross(r, f):
+    return r[0] * f[1] - r[1] * f[0]
+
+
+# -- the slider-crank: O2 at the origin, the block's pin B on the line y = e, to the right -------------
+
+def slider_crank(theta_deg, *, r=40.0, l=120.0, e=10.0, omega=0.0, masses=None, load=(-500.0, 0.0),
+                 gravity=(0.0, 0.0), g2=20.0, g3=60.0):
+    """The slider-crank's pin forces and driving torque at crank angle theta (steady omega, rad/s).
+    masses: (m2, I2, m3, I3, m4) or None; the crank's centre of mass g2 mm from O2 along it, the
+    coupler's g3 mm from A along A->B (fixed in the links, as a drawing's centres of mass are).
+    Returns a dict of mechtol's output names (N, N*m)."""
+    t = math.radians(theta_deg)
+    s3 = (e - r * math.sin(t)) / l
+    p3 = math.asin(s3)                          # B to the right of A: cos(phi3) > 0
+    c3 = math.cos(p3)
+    w3 = -r * math.cos(t) * omega / (l * c3)
+    a3 = (r * math.sin(t) * omega**2 + l * s3 * w3**2) / (l * c3)
+    A = np.array([r * math.cos(t), r * math.sin(t)]) * MM
+    B = np.array([r * math.cos(t) + l * c3, e]) * MM
+    G2 = g2 / r * A
+    G3 = A + g3 * MM * np.array([c3, s3])
+    aA = -(r * MM) * omega**2 * np.array([math.cos(t), math.sin(t)])
+    aG2 = g2 / r * aA
+    aG3 = aA + g3 * MM * (-w3**2 * np.array([c3, s3]) + a3 * np.array([-s3, c3]))
+    aB = np.array([(-r * math.cos(t) * omega**2 - l * c3 * w3**2 - l * s3 * a3) * MM, 0.0])
+    m2, I2, m3, I3, m4 = masses or (0.0,) * 5
+    g = np.array(gravity)
+    P = np.array(load)
+    # unknowns: F12 (ground on crank, at O2), F23 (crank on coupler, at A), F34 (coupler on block, at B),
+    # N (ground on block, +y), M (on block), T (on crank)
+    K = np.zeros((9, 9))
+    b = np.zeros(9)
+    # crank: F12 - F23 + m2 g = m2 aG2; (O2 - G2) x F12 - (A - G2) x F23 + T = I2 * 0
+    K[0, [0, 2]] = 1, -1
+    K[1, [1, 3]] = 1, -1
+    b[0:2] = m2 * (aG2 - g)
+    rO, rA = -G2, A - G2
+    K[2, 0], K[2, 1] = -rO[1], rO[0]
+    K[2, 2], K[2, 3] = rA[1], -rA[0]
+    K[2, 8] = 1
+    # coupler: F23 - F34 + m3 g = m3 aG3; (A - G3) x F23 - (B - G3) x F34 = I3 a3
+    K[3, [2, 4]] = 1, -1
+    K[4, [3, 5]] = 1, -1
+    b[3:5] = m3 * (aG3 - g)
+    rA, rB = A - G3, B - G3
+    K[5, 2], K[5, 3] = -rA[1], rA[0]
+    K[5, 4], K[5, 5] = rB[1], -rB[0]
+    b[5] = I3 * a3
+    # block: F34 + N (0, 1) + P + m4 g = m4 aB; about B: M = 0 (every force passes through B, no rotation)
+    K[6, 4] = 1
+    K[7, [5, 6]] = 1, 1
+    b[6:8] = m4 * (aB - g) - P
+    K[8, 7] = 1
+    x = np.linalg.solve(K, b)
+    out = {"O2.Fx": x[0], "O2.Fy": x[1], "A.Fx": x[2], "A.Fy": x[3], "B.Fx": x[4], "B.Fy": x[5],
+           "S.N": x[6], "S.M": x[7], "effort_theta2": x[8]}
+    for j in ("O2", "A", "B"):
+        out[f"{j}.F"] = math.hypot(out[f"{j}.Fx"], out[f"{j}.Fy"])
+    return out
+
+
+DYNAMICS = {"omega": 100.0, "masses": (0.5, 1e-4, 1.2, 2e-3, 0.8), "gravity": (0.0, -9.81)}
+
+
+# -- the four-bar: O2 (0, 0), O4 (100, 0), crank 30, coupler 90, rocker 70, B above the ground line ----
+
+def fourbar(theta_deg, *, r2=30.0, r3=90.0, r4=70.0, d=100.0, px=40.0, py=20.0, load=(0.0, -100.0),
+            sense=None):
+    """The crank-rocker's pin forces and torque, quasi-static, with the load at P (px along A->B,
+    py to its left); ``sense`` the sign of (O4 - A) x (B - A) on the branch (None: B above O2-O4 at
+    the drawn 60 deg, whose sign every other angle keeps)."""
+    t = math.radians(theta_deg)
+    A = np.array([r2 * math.cos(t), r2 * math.sin(t)])
+    O4 = np.array([d, 0.0])
+    u = O4 - A
+    D = np.linalg.norm(u)
+    a = (r3**2 - r4**2 + D**2) / (2 * D)
+    h = math.sqrt(r3**2 - a**2)
+    ex = u / D
+    cands = [A + a * ex + h * np.array([-ex[1], ex[0]]), A + a * ex - h * np.array([-ex[1], ex[0]])]
+    if sense is None:
+        sense = np.sign(cross(O4 - A, max(cands, key=lambda p: p[1]) - A))
+    B = next(p for p in cands if np.sign(cross(O4 - A, p - A)) == sense)
+    e = (B - A) / r3
+    P = A + px * e + py * np.array([-e[1], e[0]])
+    A, B, P, O4 = A * MM, B * MM, P * MM, O4 * MM
+    L = np.array(load)
+    # unknowns: F_O2 (on crank from ground), F_A (on coupler from crank), F_B (on rocker from coupler),
+    # F_O4 (on rocker from ground), T
+    K = np.zeros((9, 9))
+    b = np.zeros(9)
+    K[0, [0, 2]] = 1, -1                        # crank: F_O2 - F_A = 0, about O2: A x (-F_A) + T = 0
+    K[1, [1, 3]] = 1, -1
+    K[2, 2], K[2, 3], K[2, 8] = A[1], -A[0], 1
+    K[3, [2, 4]] = 1, -1                        # coupler: F_A - F_B + L = 0, about A: (B - A) x (-F_B) + (P - A) x L = 0
+    K[4, [3, 5]] = 1, -1
+    b[3:5] = -L
+    K[5, 4], K[5, 5] = (B - A)[1], -(B - A)[0]
+    b[5] = -cross(P - A, L)
+    K[6, [4, 6]] = 1, 1                         # rocker: F_B + F_O4 = 0, about O4: (B - O4) x F_B = 0
+    K[7, [5, 7]] = 1, 1
+    K[8, 4], K[8, 5] = -(B - O4)[1], (B - O4)[0]
+    x = np.linalg.solve(K, b)
+    out = {"O2.Fx": x[0], "O2.Fy": x[1], "A.Fx": x[2], "A.Fy": x[3], "B.Fx": x[4], "B.Fy": x[5],
+           "O4.Fx": x[6], "O4.Fy": x[7], "effort_theta2": x[8]}
+    for j in ("O2", "A", "B", "O4"):
+        out[f"{j}.F"] = math.hypot(out[f"{j}.Fx"], out[f"{j}.Fy"])
+    return out
+
+
+CASES = {
+    "slider_crank_forces": lambda th, **kw: slider_crank(th, **kw),
+    "slider_crank_dynamics": lambda th, **kw: slider_crank(th, **DYNAMICS, **kw),
+    "fourbar_load": lambda th, **kw: fourbar(th, **kw),
+}
+
+
+@pytest.fixture(scope="module")
+def force_models(problems):
+    return {name: mechtol.load(problems / f"{name}.toml") for name in CASES}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_the_efforts_and_pin_forces_are_newton_eulers_over_the_cycle(force_models, name):
+    # issue 39 Done means: at every 30 deg of the crank, each output equals the independent solution to
+    # 1e-9 of the largest value it takes over the cycle (round-off of a 9x9 solve: ~1e-15)
+    model = force_models[name]
+    ours = {th: mechtol.solve(model, at={"theta2": th}).outputs for th in ANGLES}
+    theirs = {th: CASES[name](th) for th in ANGLES}
+    for key in theirs[0]:
+        scale = max(abs(theirs[th][key]) for th in ANGLES) or 1.0
+        for th in ANGLES:
+            assert ours[th][key] == pytest.approx(theirs[th][key], abs=1e-9 * scale), (key, th)
+
+
+def test_the_static_torque_is_virtual_works_closed_form(force_models):
+    # issue 39: effort = -F . dx_B/dtheta2, x_B = r cos(theta) + sqrt(l^2 - (r sin(theta) - e)^2)
+    r, l, e, F = 40.0, 120.0, 10.0, -500.0
+    model = force_models["slider_crank_forces"]
+    for th in ANGLES:
+        t = math.radians(th)
+        dxb = -r * math.sin(t) - (r * math.sin(t) - e) * r * math.cos(t) / math.sqrt(l**2 - (r * math.sin(t) - e)**2)
+        expected = -F * dxb * MM
+        assert mechtol.solve(model, at={"theta2": th}).outputs["effort_theta2"] == pytest.approx(expected, abs=1e-9 * 25)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_the_power_balance_gives_the_same_effort(force_models, name):
+    # the second way (virtual work, d'Alembert's where dynamic: the graph's position derivatives, not its
+    # equilibrium), to 1e-9 of the largest |effort| over the cycle
+    model = force_models[name]
+    c = model.compiled
+    sols = [mechtol.solve(model, at={"theta2": th}) for th in ANGLES]
+    efforts = [s.outputs["effort_theta2"] for s in sols]
+    scale = max(abs(v) for v in efforts)
+    for s, effort in zip(sols, efforts):
+        assert float(c.virtual_work(s.X, s.U, s.q)) == pytest.approx(effort, abs=1e-9 * scale)
+
+
+DIMENSIONS = {"slider_crank_forces": {"crank_O2_A": "r", "coupler_A_B": "l", "ground_S_offset": "e"},
+              "slider_crank_dynamics": {"crank_O2_A": "r", "coupler_A_B": "l", "ground_S_offset": "e"},
+              "fourbar_load": {"crank_O2_A": "r2", "coupler_A_B": "r3", "rocker_B_O4": "r4", "ground_O2_O4": "d",
+                               "coupler_P_x": "px", "coupler_P_y": "py"}}
+NOMINAL = {"r": 40.0, "l": 120.0, "e": 10.0, "r2": 30.0, "r3": 90.0, "r4": 70.0, "d": 100.0, "px": 40.0, "py": 20.0}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_the_dlm_sensitivities_of_the_torque_are_central_differences_of_newton_euler(force_models, name):
+    # h = 1e-5 mm: truncation ~h^2 * T''' ~1e-10, round-off ~1e-16 * |T| / h ~1e-10 N*m/mm: 1e-6 relative
+    # to the largest sensitivity is far above both
+    model = force_models[name]
+    h = 1e-5
+    for th in (30, 120, 240):
+        s = mechtol.sensitivity(mechtol.solve(model, at={"theta2": th}))
+        ours = {p: s.of("effort_theta2")[p] for p in DIMENSIONS[name]}
+        theirs = {}
+        for p, arg in DIMENSIONS[name].items():
+            # (the drawing's centres of mass stay where they are in their links, as in the independent model)
+            kw_up, kw_down = {arg: NOMINAL[arg] + h}, {arg: NOMINAL[arg] - h}
+            theirs[p] = (CASES[name](th, **kw_up)["effort_theta2"] - CASES[name](th, **kw_down)["effort_theta2"]) / (2 * h)
+        scale = max(abs(v) for v in theirs.values())
+        for p in ours:
+            assert ours[p] == pytest.approx(theirs[p], abs=1e-6 * scale), (th, p)
+
+
+def test_loads_belong_to_mechanisms_as_drawn(tmp_path):
+    # a loop-written file's vectors are not links: nothing to put a load on, said so
+    text = ('[parameters]\na = 1.0\n[unknowns]\nx = 1.0\n[equations]\ne = "x = a"\n[outputs]\nx = "x"\n'
+            '[loads]\np = { force = [1, 0], at = "A", on = "crank" }\n')
+    with pytest.raises(ProblemError, match=r"\[loads\]: forces are found for a mechanism as drawn"):
+        mechtol.loads(text)
+
+
+@pytest.mark.parametrize("entry, message", [
+    ('[loads]\np = { force = [1, 0], at = "A" }', r"on = the link the force acts on \(A joins crank, coupler\)"),
+    ('[loads]\np = { force = [1, 0], at = "Q", on = "crank" }', r"at = 'Q' is no joint or point"),
+    ('[loads]\np = { force = [1, 0], at = "B", on = "crank" }', r"B is not on link crank"),
+    ('[loads]\np = { moment = 1 }', r"on = the link the moment acts on"),
+    ('[loads]\np = { spring = ["A"], k = 1, free_length = 2 }', r"spring = \[\"P1\", \"P2\"\]"),
+    ('[loads]\np = { along = "A", force = 1 }', r"along = 'A': the name of a P or RP joint"),
+    ('[loads]\np = { force = [1, 0], moment = 2, on = "crank" }', r"a moment load takes moment, on, not force"),
+    ('[loads]\np = { pull = 1 }', r"unknown key 'pull'"),
+    ('[mass]\ncrank = { m = 1 }', r"missing G, I"),
+    ('[mass]\nground = { m = 1, G = [0, 0], I = 0 }', r"'ground' is not a moving link \(the ground does not move\)"),
+    ('[mass]\ncrank = { m = -1, G = [0, 0], I = 0 }', r"m"),
+    ('[mass]\ncrank = { density = 7800 }', r"a uniform bar is"),
+])
+def test_a_bad_load_or_mass_is_refused_where_it_is(problems, entry, message):
+    text = (problems / "slider_crank_forces.toml").read_text().split("[loads]")[0]
+    text += "\n" + entry + '\n[inputs]\ntheta2 = { drives = ["O2", "A"], value = 60, unit = "deg" }\n'
+    with pytest.raises(ProblemError, match=message):
+        mechtol.loads(text)
