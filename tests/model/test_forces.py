@@ -229,3 +229,32 @@ def test_a_bad_load_or_mass_is_refused_where_it_is(problems, entry, message):
     text += "\n" + entry + '\n[inputs]\ntheta2 = { drives = ["O2", "A"], value = 60, unit = "deg" }\n'
     with pytest.raises(ProblemError, match=message):
         mechtol.loads(text)
+
+
+def test_a_torque_limit_over_the_cycle_agrees_with_monte_carlo(force_models):
+    # sweep --limit effort_theta2=0.05: the share of builds whose torque leaves +-0.05 N*m of nominal
+    # anywhere in the cycle. A force has no rate in the graph: its first-order process is differentiated
+    # along the grid (its rate had been taken as 0, which made the first-order answer 1e4 times too small).
+    # Tolerance: 3 Monte Carlo standard errors (sqrt(p (1 - p) / 4000) ~ 0.0025) plus the first-order
+    # answer's own (its 100,000 directions) and a tenth for the nonlinearity at these tolerances
+    model = force_models["slider_crank_dynamics"]
+    r = mechtol.cycle_reliability(mechtol.sweep(model, "theta2"), "effort_theta2", limit=0.05, samples=4000, seed=3)
+    se = math.sqrt(r.monte_carlo * (1 - r.monte_carlo) / 4000)
+    assert 0.01 < r.monte_carlo < 0.05
+    assert r.normal == pytest.approx(r.monte_carlo, abs=3 * se + 3 * r.normal_standard_error + 0.1 * r.monte_carlo)
+    assert r.pointwise_max <= r.normal <= r.upcrossing_bound
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_at_a_tenth_of_the_tolerances_monte_carlo_of_the_peak_torque_is_the_rss(force_models, name):
+    # issue 39 Done means: at tolerances a tenth of the declared ones, the Monte Carlo standard
+    # deviation of the torque at its peak (20,000 samples) within 5 % of the RSS: the standard error of
+    # a standard deviation from 20,000 normal samples is 0.5 %, and the model is linear to ~1e-3 there
+    model = force_models[name]
+    peak = max(range(0, 360, 5), key=lambda th: abs(CASES[name](th)["effort_theta2"]))
+    tenth = model.with_tolerances({p: 0.1 * model.parameters[p].tol for p in model.parameters if model.parameters[p].tol})
+    sol = mechtol.solve(tenth, at={"theta2": peak})
+    rss = mechtol.sensitivity(sol).rss[tenth.compiled.index("outputs", "effort_theta2")]
+    mc = mechtol.monte_carlo(sol, samples=20_000, seed=11)
+    assert mc.solved == 20_000 and not any(mc.failed.values())
+    assert mc.std[mc.output_names.index("effort_theta2")] == pytest.approx(rss, rel=0.05)

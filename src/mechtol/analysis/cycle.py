@@ -422,11 +422,13 @@ def process(positions: Sweep | Model, name: str | None = None, *, limit: float |
     fine = _fine(sw.values)
     closed = _closed(model, sw)
     c0 = model.compiled
-    along_grid = max(c0.output_rate_orders[c0.index("outputs", n)] for n in components) > 0
+    along_grid = any(c0.output_rate_orders[c0.index("outputs", n)] > 0 or c0.output_forces[c0.index("outputs", n)]
+                     for n in components)
     if along_grid:
         # a rate (a velocity, an acceleration) at the inputs' own speeds: its rate along the cycle
         # would be a third time derivative, or the input's speed would have to change (what the graph
-        # route does); so d/d(input) by central differences along the fine grid, second order
+        # route does); a force has no rate in the graph (mechtol.model.forces); so d/d(input) by
+        # central differences along the fine grid, second order
         swr = sweep(model, sw.input, fine, at=held, parameters=params)
         rates, rate_names = model, ()
     else:

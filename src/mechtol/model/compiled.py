@@ -118,7 +118,7 @@ class CompiledModel:
             angles.append)
         self._lookup, self._vectors = lookup, vectors      # kept for drawing the loops (loop_points)
         h, eq_names, eq_where, extension_outputs = _equations(model, lookup, angles.append, vectors)
-        rates = Rates(self.U, self.q)
+        rates = Rates(self.U, self.q, F)
         y, y_scale = _outputs(model, lookup, angles.append, extension_outputs, vectors, rates)
         #: a mechanism with mass whose input declares its speed is dynamic: Newton-Euler at that speed
         self.dynamic = statics is not None and statics.has_mass and any(i.speed is not None for i in inputs)
@@ -137,10 +137,9 @@ class CompiledModel:
         #: the highest time derivative the outputs take (0: none); the unknowns' rates, dt(u) and
         #: dt2(u), are then unknowns too, solving the equations' own derivatives dt(h) = 0, dt2(h) = 0
         self.rate_order = max(rates.order(y), 2 if self.dynamic else 0)
-        for k in range(y.shape[0]):
-            if rates.order(y[k]) and F.shape[0] and casadi.depends_on(y[k], F):
-                raise ProblemError("the time derivative of a force is not given (only positions have rates)",
-                                   table="outputs")
+        #: each output row that depends on the equilibrium's unknowns (a force, an effort): it has no rate in
+        #: the graph (Rates refuses one), so along a sweep it is differentiated on the grid
+        self.output_forces = tuple(bool(F.shape[0]) and casadi.depends_on(y[i], F) for i in range(y.shape[0]))
         #: each output row's own highest time derivative (0: a position, 1: a velocity, 2: an acceleration)
         self.output_rate_orders = tuple(rates.order(y[i]) for i in range(y.shape[0]))
         #: the position unknowns (before their rates and the forces) and the equations that close them

@@ -92,8 +92,10 @@ class Rates:
     dt2(e) = dt(dt(e)). The model's equations, differentiated the same way, make the rates unknowns
     of an ordinary system (:meth:`augment`): exact, and every analysis takes them as they are."""
 
-    def __init__(self, U, q):
+    def __init__(self, U, q, static=None):
         self.U, self.q = U, q
+        #: unknowns without rates (the forces of mechtol.model.forces): an expression of them has none
+        self.static = static if static is not None else casadi.SX(0, 1)
         self.dU, self.ddU = casadi.SX.sym("dU", U.shape[0]), casadi.SX.sym("ddU", U.shape[0])
         self.qd, self.qdd = casadi.SX.sym("dq", q.shape[0]), casadi.SX.sym("ddq", q.shape[0])
         self.functions = {"dt": (1, self.d1), "dt2": (1, self.d2)}
@@ -105,6 +107,9 @@ class Rates:
         e = casadi.SX(e)
         if _depends(e, self.ddU) or _depends(e, self.qdd):
             raise ProblemError("a third time derivative: mechtol gives rates up to the second (dt2)")
+        if _depends(e, self.static):
+            raise ProblemError("the time derivative of a force or an effort is not given (only positions have "
+                               "rates): band the force itself over the sweep")
         return (self._jtimes(e, self.U, self.dU) + self._jtimes(e, self.q, self.qd)
                 + self._jtimes(e, self.dU, self.ddU) + self._jtimes(e, self.qd, self.qdd))
 
