@@ -33,6 +33,10 @@ _LAZY = {
     "error_band": "analysis.bands",
     "Comparison": "analysis.comparison",
     "compare": "analysis.comparison",
+    "CycleForces": "analysis.forces",
+    "EffortCheck": "analysis.forces",
+    "cycle_forces": "analysis.forces",
+    "effort_check": "analysis.forces",
     "CycleReliability": "analysis.cycle",
     "cycle_reliability": "analysis.cycle",
     "Sensitivity": "analysis.dlm",
@@ -89,11 +93,11 @@ __all__ = [
     # analyses: each takes a Solution (error_band, cycle_reliability, lockup: a Sweep)
     "sensitivity", "sensitivity_along", "vertices", "optimize", "monte_carlo", "second_order",
     "probability_below", "form", "design_points", "importance_sampling", "rejects", "compare", "error_band", "check_band",
-    "cycle_reliability", "lockup", "allocate", "verify",
+    "cycle_reliability", "lockup", "allocate", "verify", "effort_check", "cycle_forces",
     # their results
     "Sensitivity", "Ellipse", "Vertices", "Optimum", "MonteCarlo", "SecondOrder", "Exceedance",
     "MostProbablePoint", "DesignPoints", "Rejects", "Comparison", "Band", "BandCheck", "CycleReliability",
-    "Lockup", "Allocation",
+    "Lockup", "Allocation", "EffortCheck", "CycleForces",
     # errors
     "MechtolError", "ProblemError", "ArgumentError", "AllocationError", "SolveError", "ConvergenceError",
     "AssemblyError", "SingularError", "__version__",

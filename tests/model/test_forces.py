@@ -75,6 +75,12 @@ def slider_crank(theta_deg, *, r=40.0, l=120.0, e=10.0, omega=0.0, masses=None, 
            "S.N": x[6], "S.M": x[7], "effort_theta2": x[8]}
     for j in ("O2", "A", "B"):
         out[f"{j}.F"] = math.hypot(out[f"{j}.Fx"], out[f"{j}.Fy"])
+    # what the mechanism exerts on the ground, from the whole mechanism's balance (not the joints'):
+    # loads + weights - sum m a_G, and their moments about the origin less sum I alpha
+    parts = [(m2, G2, aG2), (m3, G3, aG3), (m4, B, aB)]
+    force = P + sum(m * (g - a) for m, _, a in parts)
+    out["shaking.F"] = float(np.hypot(*force))
+    out["shaking.M"] = cross(B, P) + sum(cross(G, m * (g - a)) for m, G, a in parts) - I3 * a3
     return out
 
 
@@ -146,7 +152,7 @@ def test_the_efforts_and_pin_forces_are_newton_eulers_over_the_cycle(force_model
     model = force_models[name]
     ours = {th: mechtol.solve(model, at={"theta2": th}).outputs for th in ANGLES}
     theirs = {th: CASES[name](th) for th in ANGLES}
-    for key in theirs[0]:
+    for key in (k for k in theirs[0] if not k.startswith("shaking")):
         scale = max(abs(theirs[th][key]) for th in ANGLES) or 1.0
         for th in ANGLES:
             assert ours[th][key] == pytest.approx(theirs[th][key], abs=1e-9 * scale), (key, th)
@@ -258,3 +264,53 @@ def test_at_a_tenth_of_the_tolerances_monte_carlo_of_the_peak_torque_is_the_rss(
     mc = mechtol.monte_carlo(sol, samples=20_000, seed=11)
     assert mc.solved == 20_000 and not any(mc.failed.values())
     assert mc.std[mc.output_names.index("effort_theta2")] == pytest.approx(rss, rel=0.05)
+
+
+def test_a_slider_driver_pushes_with_the_force_virtual_work_gives(problems):
+    # the block driven along its slot against a 5 N*m moment on the crank: F ds + M dtheta = 0, so the
+    # effort (N, along +travel) is -M / (dx_B/dtheta) (closed form above, per metre); to 1e-9 relative
+    text = (problems / "slider_crank_forces.toml").read_text().split("[links]")[0]
+    text += '[loads]\nbrake = { moment = 5, on = "crank" }\n[inputs]\ns = { drives = "S", unit = "mm" }\n'
+    model = mechtol.loads(text)
+    r, l, e = 40.0, 120.0, 10.0
+    for th in (40, 60, 100, 140):           # the drawing's assembly (the crank above the slider's line)
+        t = math.radians(th)
+        x_b = r * math.cos(t) + math.sqrt(l**2 - (r * math.sin(t) - e)**2)
+        dxb = -r * math.sin(t) - (r * math.sin(t) - e) * r * math.cos(t) / math.sqrt(l**2 - (r * math.sin(t) - e)**2)
+        sol = mechtol.solve(model, at={"s": x_b})
+        assert sol.unknowns["phi_crank"] == pytest.approx(th, abs=1e-7)
+        expected = -5.0 / (dxb * MM)
+        assert sol.outputs["effort_s"] == pytest.approx(expected, rel=1e-9)
+        assert float(model.compiled.virtual_work(sol.X, sol.U, sol.q)) == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_the_cycles_peaks_rms_and_shaking_are_the_independent_ones(force_models, name):
+    # cycle_forces over the problem's sweep (0..360 by 5 deg): the effort's peak, where it is and its RMS
+    # (trapezoid rule) from the independent solution at the same positions; the shaking force and moment
+    # on the ground by the whole mechanism's balance (loads + weights - sum m a_G; their moments about
+    # the origin, less the actuator's reaction): for the quasi-static problems, the load itself
+    model = force_models[name]
+    sw = mechtol.sweep(model, "theta2")
+    got = mechtol.cycle_forces(sw)
+    theirs = np.array([CASES[name](th)["effort_theta2"] for th in sw.values])
+    e = got.efforts["effort_theta2"]
+    k = int(np.argmax(np.abs(theirs)))
+    assert e["peak"] == pytest.approx(abs(theirs[k]), rel=1e-9) and e["at"] == sw.values[k]
+    assert e["rms"] == pytest.approx(math.sqrt(np.trapezoid(theirs**2, sw.values) / 360.0), rel=1e-9)
+    assert e["virtual_work_difference"] <= 1e-9 * e["peak"]
+    for j in ("O2", "A", "B"):
+        peak = max(CASES[name](th)[f"{j}.F"] for th in sw.values)
+        assert got.joints[f"{j}.F"]["peak"] == pytest.approx(peak, rel=1e-9)
+    if name == "fourbar_load":                  # the 100 N load at P, and its moment about the origin
+        moment = sw.output("P.x") * MM * -100.0
+        assert got.shaking["force_peak"] == pytest.approx(100.0, rel=1e-9) and got.shaking["force_rms"] == pytest.approx(100.0)
+        assert got.shaking["moment_peak"] == pytest.approx(np.max(np.abs(moment)), rel=1e-9)
+    else:
+        force = np.array([CASES[name](th)["shaking.F"] for th in sw.values])
+        moment = np.array([CASES[name](th)["shaking.M"] for th in sw.values])
+        assert got.shaking["force_peak"] == pytest.approx(force.max(), rel=1e-9)
+        assert got.shaking["force_rms"] == pytest.approx(math.sqrt(np.trapezoid(force**2, sw.values) / 360.0), rel=1e-9)
+        assert got.shaking["moment_peak"] == pytest.approx(np.abs(moment).max(), rel=1e-9)
+        if name == "slider_crank_forces":      # (-500, 0) N at B on the line y = 10 mm: 5 N*m throughout
+            assert got.shaking["force_peak"] == pytest.approx(500.0) and got.shaking["moment_rms"] == pytest.approx(5.0)

@@ -241,7 +241,7 @@ class Statics:
         work, phi = work
         L = self.metres
         efforts = []
-        for name, *_ in self.drivers:
+        for name, link, *_ in self.drivers:
             k = list(inputs).index(name)
             total = casadi.SX(0)
             for on, fx, fy, at, moment in work:
@@ -250,7 +250,8 @@ class Statics:
                     total += L * (fx * vx + fy * vy)
                 if moment is not None:
                     total += moment * velocity(phi[on])[k]
-            efforts.append(-total)
+            # the work per radian of an angle (N*m), per length unit of a travel: per metre (N)
+            efforts.append(-total if link is not None else -total / L)
         return efforts
 
 
