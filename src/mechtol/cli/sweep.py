@@ -11,11 +11,12 @@ import numpy as np
 
 from ..analysis.bands import check_band, error_band
 from ..analysis.cycle import cycle_reliability
+from ..analysis.forces import cycle_forces
 from ..analysis.lockup import lockup
 from ..errors import ArgumentError
 from ..present.files import save_figure
-from ..present.records import band_record, cycle_record, lockup_record
-from ..present.sweeps import band_figure, band_text, cycle_figure, cycle_text
+from ..present.records import band_record, cycle_forces_record, cycle_record, lockup_record
+from ..present.sweeps import band_figure, band_text, cycle_figure, cycle_forces_text, cycle_text
 from ._common import (add_tolerance_argument, add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
                       positive_int, progress_bar, seed)
 
@@ -114,11 +115,14 @@ def run(args) -> int:
         record["lockup"] = lockup_record(locked)
     if cycles:
         record["cycle"] = {name: cycle_record(r) for name, r in cycles.items()}
+    if model.statics is not None:
+        record["forces"] = cycle_forces_record(cycle_forces(band.sweep))
     return emit(args, model, record, _text)
 
 
 def _text(model, record) -> str:
-    return band_text(model, record) + ("\n\n" + cycle_text(model, record) if "cycle" in record else "")
+    return (band_text(model, record) + ("\n\n" + cycle_text(model, record) if "cycle" in record else "")
+            + ("\n\n" + cycle_forces_text(model, record["forces"]) if "forces" in record else ""))
 
 
 def limit_argument(model, text: str) -> tuple[str, float | None]:

@@ -48,13 +48,21 @@ def fits_record(model) -> dict:
 
 
 def solution_record(solution: Solution) -> dict:
-    """``{"problem", "at", "unknowns", "outputs"}`` of a solved position."""
-    return {
+    """``{"problem", "at", "unknowns", "outputs"}`` of a solved position; with forces, also
+    ``"effort_check"``: each effort from the equilibrium and by virtual work (mechtol.effort_check)."""
+    record = {
         "problem": solution.model.name,
         "at": {k: number(v) for k, v in solution.at.items()},
         "unknowns": {k: number(v) for k, v in solution.unknowns.items()},
         "outputs": {k: number(v) for k, v in solution.outputs.items()},
     }
+    if solution.model.statics is not None:
+        from ..analysis.forces import effort_check
+
+        record["effort_check"] = {e.name: {"unit": e.unit, "equilibrium": number(e.equilibrium),
+                                           "virtual_work": number(e.virtual_work), "difference": number(e.difference),
+                                           "agrees": e.agrees} for e in effort_check(solution)}
+    return record
 
 
 def sensitivity_record(sens: Sensitivity, offsets: dict | None = None) -> dict:
@@ -214,6 +222,15 @@ def band_record(band, check=None) -> dict:
             "failed": check.failed,
         }
     return record
+
+
+def cycle_forces_record(f) -> dict:
+    """Forces over a sweep (mechtol.cycle_forces): efforts' peaks and RMS, joint forces' peaks, shaking."""
+    def clean(d):
+        return None if d is None else {k: number(v) for k, v in d.items()}
+
+    return {"input": f.input, "efforts": {k: clean(v) for k, v in f.efforts.items()},
+            "joints": {k: clean(v) for k, v in f.joints.items()}, "shaking": clean(f.shaking)}
 
 
 def lockup_record(r) -> dict:

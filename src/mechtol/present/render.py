@@ -95,6 +95,10 @@ def solution_text(model, record) -> str:
         lines += [table(["unknown", "value", "unit"], rows), ""]
     rows = [[k, fmt(v, 8), out_labels[k]] for k, v in record["outputs"].items()]
     lines += [table(["output", "value", "unit"], rows)]
+    for name, e in record.get("effort_check", {}).items():
+        verdict = "agree" if e["agrees"] else "DISAGREE: the force system or the loads are inconsistent"
+        lines.append(f"{name}: {fmt(e['equilibrium'], 10)} {e['unit']} from the equilibrium, "
+                     f"{fmt(e['virtual_work'], 10)} by virtual work ({verdict}, difference {fmt(e['difference'], 2)})")
     return "\n".join(lines)
 
 

@@ -88,6 +88,29 @@ def _ppm(p):
     return "" if p is None else f"{1e6 * p:,.0f}"
 
 
+def cycle_forces_text(model, record) -> str:
+    """Forces over the sweep (``mechtol sweep`` on a problem with loads): each effort's peak, where,
+    and RMS; each joint force's peak; the shaking force and moment on the ground."""
+    unit = model.inputs[record["input"]].unit or ""
+    lines = [f"forces over {record['input']} (nominal)"]
+    rows = [[name, fmt(e["signed"], 6), f"{fmt(e['at'], 6)} {unit}".strip(), fmt(e["rms"], 6),
+             "N*m" if model.outputs[name].unit == "N*m" else "N", fmt(e["virtual_work_difference"], 2)]
+            for name, e in record["efforts"].items()]
+    rows += [[name, fmt(j["peak"], 6), f"{fmt(j['at'], 6)} {unit}".strip(), "-", "N", "-"]
+             for name, j in record["joints"].items()]
+    sh = record["shaking"]
+    if sh is not None:
+        rows += [["shaking force", fmt(sh["force_peak"], 6), f"{fmt(sh['force_at'], 6)} {unit}".strip(),
+                  fmt(sh["force_rms"], 6), "N", "-"],
+                 ["shaking moment", fmt(sh["moment_peak"], 6), f"{fmt(sh['moment_at'], 6)} {unit}".strip(),
+                  fmt(sh["moment_rms"], 6), "N*m", "-"]]
+    lines.append(table(["quantity", "peak", "at", "rms", "unit", "virtual work -"], rows))
+    lines.append("(peak: the effort's signed value where |effort| is largest, a force's largest magnitude; "
+                 "virtual work -: the largest difference of the equilibrium's effort from virtual work's; "
+                 "frictionless)")
+    return "\n".join(lines)
+
+
 def cycle_text(model, record) -> str:
     """The share of mechanisms leaving the band somewhere along the sweep, by each method, with what
     each is and the notes (``mechtol sweep --limit``): ``record["cycle"]`` of
