@@ -44,9 +44,26 @@ AGREEMENT = 1e-9
 class EffortCheck:
     """One driver's effort two ways (declared units: N*m for an angle input, N for a travel).
 
-    ``equilibrium``: the effort output (the force system's solve); ``virtual_work``: minus the virtual
-    power of the loads, weights and inertia forces per unit of the input's rate; ``agrees``: within
-    :data:`AGREEMENT`."""
+    What :func:`effort_check` returns, one per driver.
+
+    Parameters
+    ----------
+    name : str
+        The effort output, ``effort_INPUT``.
+    input : str
+        The driving input.
+    unit : str
+        ``"N*m"`` (an angle's torque) or ``"N"`` (a travel's force).
+    equilibrium : float
+        The effort output: the force system's solve.
+    virtual_work : float
+        Minus the virtual power of the loads, weights and inertia forces per unit of the input's rate.
+
+    Examples
+    --------
+    >>> EffortCheck("effort_theta2", "theta2", "N*m", -19.4186, -19.4186).agrees
+    True
+    """
 
     name: str
     input: str
@@ -73,10 +90,27 @@ def _statics(model):
 def effort_check(solution: Solution) -> tuple[EffortCheck, ...]:
     """Each driver's effort from the equilibrium and by virtual work, at ``solution``.
 
+    Parameters
+    ----------
+    solution : Solution
+        A position of a model with ``[loads]`` or ``[mass]`` (:func:`mechtol.solve`).
+
+    Returns
+    -------
+    checks : tuple of EffortCheck
+        One per driver, in the order of ``[inputs]``.
+
     Raises
     ------
     ArgumentError
         The model has no forces (no ``[loads]`` or ``[mass]``).
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> sol = mechtol.solve(mechtol.load("problems/fourbar_load.toml"), at={"theta2": 60})  # doctest: +SKIP
+    >>> [(c.name, round(c.equilibrium, 6), c.agrees) for c in effort_check(sol)]           # doctest: +SKIP
+    [('effort_theta2', 0.96965, True)]
     """
     statics = _statics(solution.model)
     c = solution.compiled
@@ -91,13 +125,31 @@ def effort_check(solution: Solution) -> tuple[EffortCheck, ...]:
 
 @dataclass(frozen=True)
 class CycleForces:
-    """Forces over a sweep (N, N*m; ``at`` values in the input's declared unit).
+    """Forces over a sweep (N, N*m; ``at`` values in the input's declared unit): what
+    :func:`cycle_forces` returns.
 
-    ``efforts``: effort name -> {"peak": the largest |effort|, "signed": its value there, "at",
-    "rms", "virtual_work_difference": the largest |equilibrium - virtual work| over the sweep};
-    ``joints``: joint force name (``O2.F``) -> {"peak", "at"}; ``shaking``: {"force_peak",
-    "force_at", "force_rms", "moment_peak", "moment_at", "moment_rms"} of the force and moment the
-    mechanism exerts on the ground (None where no joint is on the ground)."""
+    Parameters
+    ----------
+    input : str
+        The swept input.
+    values : ndarray
+        Its values at the sweep's positions (declared unit).
+    efforts : dict
+        Effort name -> {"peak": the largest |effort|, "signed": its value there, "at", "rms",
+        "virtual_work_difference": the largest |equilibrium - virtual work| over the sweep}.
+    joints : dict
+        Joint force name (``O2.F``) -> {"peak", "at"}.
+    shaking : dict or None
+        {"force_peak", "force_at", "force_rms", "moment_peak", "moment_at", "moment_rms"} of the force
+        and moment the mechanism exerts on the ground (about its origin); None where no joint is on it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = CycleForces("theta2", np.array([0.0, 180.0]), {}, {}, None)
+    >>> f.input, f.shaking is None
+    ('theta2', True)
+    """
 
     input: str
     values: np.ndarray
@@ -125,10 +177,29 @@ def _slot_angle(positions, c, link, slot) -> np.ndarray:
 def cycle_forces(positions: Sweep) -> CycleForces:
     """The efforts' peaks and RMS, the joint forces' peaks and the shaking force and moment over a sweep.
 
+    Parameters
+    ----------
+    positions : Sweep
+        A sweep of a model with ``[loads]`` or ``[mass]`` (:func:`mechtol.sweep`), at its parameters.
+
+    Returns
+    -------
+    forces : CycleForces
+        Peaks (with the input value where each is), RMS over the sweep's span (trapezoid rule on its
+        positions), and the shaking force and moment.
+
     Raises
     ------
     ArgumentError
         The model has no forces.
+
+    Examples
+    --------
+    >>> import mechtol
+    >>> sw = mechtol.sweep(mechtol.load("problems/slider_crank_forces.toml"), "theta2")  # doctest: +SKIP
+    >>> f = cycle_forces(sw)                                                            # doctest: +SKIP
+    >>> round(f.efforts["effort_theta2"]["peak"], 3), f.shaking["force_peak"]          # doctest: +SKIP
+    (21.749, 500.0)
     """
     model = positions.model
     statics = _statics(model)

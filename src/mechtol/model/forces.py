@@ -1,4 +1,4 @@
-"""Forces in mechanisms as drawn: loads and mass properties in, Newton-Euler equilibrium in the graph.
+r"""Forces in mechanisms as drawn: loads and mass properties in, Newton-Euler equilibrium in the graph.
 
 A mechanism described by its joints (:mod:`mechtol.model.joints`) may carry ``[mass]`` and
 ``[loads]`` tables. Units are SI except lengths: lengths (centres of mass, points, a spring's free
@@ -34,6 +34,23 @@ Outputs: ``effort_INPUT`` (N*m for an angle, N for a travel; positive towards in
 ``J.Fx``, ``J.Fy``, ``J.F`` (N, global axes; ``J.LINK.Fx`` ... for k > 2), ``S.N`` (along the slot's
 left normal, slide angle + 90 deg) and ``S.M`` (counter-clockwise, about S) for a P joint, ``S.N``
 for an RP joint.
+
+Examples
+--------
+The offset slider-crank of :mod:`mechtol.model.joints` pressing its block against 500 N, its crank
+upright: there dx_B/dtheta = -r, so the torque is -500 N x 20 mm (clockwise), and the slot holds
+the block down with 500 N times the coupler's slope, 10 / 68.557:
+
+>>> import mechtol
+>>> text = ('[joints]\nO2 = { at = [0, 0], links = ["ground", "crank"] }\n'
+...         'A = { at = [0, 20], links = ["crank", "coupler"] }\n'
+...         'B = { at = [68.557, 10], links = ["coupler", "block"] }\n'
+...         'S = { type = "P", at = [68.557, 10], angle = 0, links = ["ground", "block"] }\n'
+...         '[loads]\npress = { force = [-500, 0], at = "B", on = "block" }\n'
+...         '[inputs]\ntheta = { drives = ["O2", "A"] }\n')
+>>> sol = mechtol.solve(mechtol.loads(text))
+>>> round(sol.outputs["effort_theta"], 4), round(sol.outputs["S.N"], 4)
+(-10.0, 72.932)
 """
 
 from __future__ import annotations

@@ -177,6 +177,39 @@ def projections(*, title: str, unit: str = "", names=("x", "y", "z"), boxes=(), 
     return fig
 
 
+def value_bands(values, curves, *, title: str, input_label: str, n: float = 3.0):
+    """Quantities along a sweep, one row each: the nominal value (left) and its n-sigma error with
+    the DLM worst case and a Monte Carlo check (right; the error is too small to see beside the value).
+
+    ``curves``: (name, nominal, band, worst case, unit, check) per row, ``band`` the n-sigma
+    half-width, ``check`` (values, errors, standard errors, samples) or None."""
+    rows = len(curves)
+    fig, axes = _pyplot().subplots(rows, 2, figsize=(10, 1.9 * rows + 0.9), sharex=True, squeeze=False)
+    for (left, right), (name, nominal, band_, worst, unit, check) in zip(axes, curves):
+        left.plot(values, nominal, "-", color="tab:blue", lw=1.6)
+        left.set_ylabel(f"{name} ({unit})" if unit else name, fontsize=8)
+        right.plot(values, band_, "-", color="tab:orange", lw=1.6, label=f"DLM, {n:g}σ")
+        right.plot(values, worst, "--", color="tab:gray", lw=1.2, label="DLM worst case")
+        if check is not None:
+            cv, ce, cs, samples = check
+            right.errorbar(cv, ce, yerr=2 * np.asarray(cs), fmt="o", color="tab:red", ms=4, capsize=2,
+                           label=f"Monte Carlo ({samples:,}, ±2 SE)")
+        right.set_ylabel(f"{n:g}σ error ({unit})" if unit else f"{n:g}σ error", fontsize=8)
+        right.set_ylim(0, max(np.nanmax(band_), np.nanmax(worst)) * 1.15 or 1)
+        for ax in (left, right):
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=7)
+    axes[0, 1].legend(loc="best", fontsize=7)
+    axes[0, 0].set_title("nominal", fontsize=9)
+    axes[0, 1].set_title(f"{n:g}σ error", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel(input_label)
+        ax.set_xlim(np.min(values), np.max(values))
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def band(values, error, *, title: str, input_label: str, unit: str = "", n: float = 3.0,
          check=None, label: str | None = None, more=(), quantity: str = "maximum normal error"):
     """The n-sigma maximum normal error along a sweep, with an optional Monte Carlo check.
