@@ -19,7 +19,8 @@ CasADi expressions of (d, U_k), so IPOPT gets exact first and second derivatives
 
 The mechanism must still do its job: a point's path passes within ``within`` of its current path
 at the positions ``at`` (|P_k(d) - P_k(today)| <= within), and the mechanism keeps away from its
-toggles, det B_k(d) >= margin det B_k(today) at every position (B = dh/dU; today's sign kept).
+toggles, det B_k(d) >= margin det B_k(today) at every position (B = dh/dU of the positions; today's
+sign kept).
 Several starts (today's design, and seeded points of the box) are tried and the best converged
 optimum kept; IPOPT's status is checked. The answer is then verified through the nonlinear
 equations: the new design is swept by continuation, its band recomputed, its path constraints
@@ -164,7 +165,8 @@ class _NLP:
                 allocation_rows.append(row)
             else:
                 errors.append(spec.sigma_level * casadi.sqrt(casadi.mtimes(casadi.mtimes(row, Sigma), row.T)))
-            g.append(casadi.det(B) / ref["det"][k])
+            # the assembly's sense: the motion's closures only (a force system has no assembly to keep)
+            g.append(casadi.det(B[:c.n_positions, :c.n_positions]) / ref["det"][k])
             lbg.append(spec.margin)
             ubg.append(casadi.inf)
         for k, q in enumerate(q_path):
@@ -250,6 +252,8 @@ def design(model: Model, spec: DesignSpec | None = None, *, starts: int = 4, see
     spec = spec or model.design_spec
     if spec is None:
         raise ProblemError("the problem has no [design] table", table="design")
+    # a point's precision is the motion's: loads and masses (mechtol.model.forces) play no part in it
+    model = model.without_statics()
     over, comps = _check(model, spec)
     c = model.compiled
     today = sweep(model, over)
@@ -257,7 +261,8 @@ def design(model: Model, spec: DesignSpec | None = None, *, starts: int = 4, see
     at = list(spec.at) if spec.at else []
     path = [solve(model, {over: v}, guess=today.solution(int(np.argmin(np.abs(values - v)))).unknowns)
             for v in at]
-    ref = {"det": [float(np.linalg.det(np.array(c.linearization(today.X, today.U[k], today.q[k])[3])))
+    n = c.n_positions
+    ref = {"det": [float(np.linalg.det(np.array(c.linearization(today.X, today.U[k], today.q[k])[3])[:n, :n]))
                    for k in range(len(values))],
            "path": [np.array([p.outputs[o] for o in comps]) for p in path]}
     nlp = _NLP(model, spec, over, comps, [today.q[k] for k in range(len(values))],
@@ -322,7 +327,8 @@ def _verify(model, spec, over, comps, values, tolerances, ref, at, samples, chec
         new = new.with_tolerances(tolerances)
     band = error_band(sweep(new, over), n=spec.sigma_level)
     c = new.compiled
-    dets = [float(np.linalg.det(np.array(c.linearization(band.sweep.X, band.sweep.U[k], band.sweep.q[k])[3])))
+    n = c.n_positions
+    dets = [float(np.linalg.det(np.array(c.linearization(band.sweep.X, band.sweep.U[k], band.sweep.q[k])[3])[:n, :n]))
             for k in range(len(band.values))]
     margin = min(d / r for d, r in zip(dets, ref["det"]))
     deviations = []

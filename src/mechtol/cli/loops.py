@@ -32,8 +32,15 @@ def run(args) -> int:
         raise ProblemError("the problem has no [joints]: its loops are the file's own", source=args.problem)
     print(loops_text(model, drawn))
     if args.write:
+        tables = drawn.tables
+        if drawn.statics is not None:       # a vector-loop file has no bodies to carry them
+            tables = {**tables, "parameters": {k: v for k, v in tables["parameters"].items()
+                                               if k not in drawn.statics.fixed}}
+            if not args.quiet:
+                print("mechtol: note: the [mass] and [loads] are not written: a vector-loop file has no links to "
+                      "carry them", file=sys.stderr)
         path = write_text(args.write, "# derived by mechtol loops from " + args.problem + "\n\n"
-                          + problem_text(drawn.tables))
+                          + problem_text(tables))
         if not args.quiet:
             print(f"wrote {path}", file=sys.stderr)
     return 0

@@ -125,6 +125,8 @@ class Statics:
     outputs: tuple[tuple[str, str, str], ...]
     #: a typical force (N) of the declared loads: the yardstick of the equations where all vanish
     reference: float = 1.0
+    #: the fixed parameters the entries' numbers became (m_crank, press_Fx ...)
+    fixed: tuple[str, ...] = ()
 
     @property
     def has_mass(self) -> bool:
@@ -410,7 +412,7 @@ def statics(data: Mapping, joints: Mapping, frames: Mapping, edges: Sequence, dr
         if b.m is not None and gravity is not None:
             magnitudes.append(9.81)
     statics_ = Statics(tuple(bodies), tuple(pairs), tuple(driven), tuple(out_loads), gravity, metres,
-                       tuple(unknowns), tuple(outputs), max([1.0, *magnitudes]))
+                       tuple(unknowns), tuple(outputs), max([1.0, *magnitudes]), tuple(parameters))
     return statics_, parameters
 
 

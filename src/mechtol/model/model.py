@@ -599,6 +599,17 @@ class Model:
         self.statics = statics
         self._compiled = None
 
+    def without_statics(self) -> Model:
+        """The same mechanism without its loads and masses (its motion only): what design for
+        precision optimises, where the forces' unknowns would only burden the NLP."""
+        if self.statics is None:
+            return self
+        new = self.copy()
+        for name, _, _ in self.statics.outputs:
+            del new.outputs[name]
+        new.statics = None
+        return new
+
     @property
     def point(self) -> tuple[str, ...] | None:
         """The components of the first vector output (the point the analyses draw), or None."""

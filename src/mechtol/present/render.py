@@ -594,4 +594,14 @@ def loops_text(model, drawn) -> str:
     eqs = [f"{k}: {v}" for k, v in t["equations"].items() if k.startswith(("lock_", "drive_"))]
     if eqs:
         lines += ["", "equations"] + [f"  {e}" for e in eqs]
+    st = drawn.statics
+    if st is not None:
+        moving = [b.name for b in st.bodies]
+        dynamic = st.has_mass and any(getattr(i, "speed", None) is not None for i in model.inputs.values())
+        lines += ["", f"forces: Newton-Euler of {len(moving)} moving links ({', '.join(moving)}), 3 equations each, "
+                      + ("at the driving input's declared speed" if dynamic else "quasi-static (no speed declared)")
+                      + "; frictionless",
+                  "  unknowns: " + ", ".join(f"{n} ({u})" for n, u in st.unknowns),
+                  "  loads: " + (", ".join(f"{ld.name} ({ld.kind} on {', '.join(ld.on)})" for ld in st.loads)
+                                 + (", gravity" if st.gravity else "") or "none")]
     return "\n".join(lines)
