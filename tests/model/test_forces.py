@@ -314,3 +314,21 @@ def test_the_cycles_peaks_rms_and_shaking_are_the_independent_ones(force_models,
         assert got.shaking["moment_peak"] == pytest.approx(np.abs(moment).max(), rel=1e-9)
         if name == "slider_crank_forces":      # (-500, 0) N at B on the line y = 10 mm: 5 N*m throughout
             assert got.shaking["force_peak"] == pytest.approx(500.0) and got.shaking["moment_rms"] == pytest.approx(5.0)
+
+
+def test_the_report_page_shows_the_forces(problems, tmp_path):
+    # the report's Forces section: the efforts two ways at the position and the cycle's peaks, the
+    # same numbers cycle_forces gives (6 significant digits, the page's rounding)
+    from mechtol.cli import main
+
+    problem = problems / "slider_crank_dynamics.toml"
+    assert main(["report", str(problem), "--format", "html", "--out", str(tmp_path / "r"), "--samples", "2000",
+                 "--quiet"]) == 0
+    page = (tmp_path / "r" / "report.html").read_text()
+    section = page[page.index("<h2>Forces</h2>"):]
+    section = section[:section.index("<h2>", 5)]
+    model = mechtol.load(problem)
+    forces = mechtol.cycle_forces(mechtol.sweep(model, "theta2"))
+    assert "two ways" in section and "<img" in section
+    assert f"{forces.efforts['effort_theta2']['signed']:.6g}" in section
+    assert f"{forces.joints['O2.F']['peak']:.6g}" in section

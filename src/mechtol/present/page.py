@@ -25,6 +25,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from .._version import __version__
+from ..analysis.bands import error_band
+from ..analysis.forces import cycle_forces, effort_check
 from ..tables import cell, html_table
 from . import plots
 from .records import comparison_record, lockup_record
@@ -277,6 +279,38 @@ def _band(model, band, check, failed: str | None = None, cycles=None, cycle_fail
     return _section("Over the cycle", _p(text), _img(band_figure(model, band, check), "the band"), *more)
 
 
+def _forces(model, result, band) -> str:
+    """The efforts checked two ways at the position and, over the sweep, the torque's and the pin
+    forces' nominal values and 3-sigma bands, their peaks and the shaking (a model with loads)."""
+    if model.statics is None:
+        return ""
+    checks = effort_check(result.solution)
+    rows = [[e.name, e.equilibrium, e.virtual_work, e.difference, e.unit] for e in checks]
+    parts = [html_table(["effort", "equilibrium", "virtual work", "difference", "unit"], rows,
+                        caption=f"The efforts at {result.solution.compiled.format_at(result.solution.q)}, two ways",
+                        digits=10)]
+    if band is None:
+        return _section("Forces", *parts)
+    cycle = band.sweep
+    forces = cycle_forces(cycle)
+    names = [*forces.efforts, *forces.joints]
+    curves = []
+    for name in names:
+        b = error_band(cycle, outputs=(name,))
+        curves.append((name, cycle.output(name), b.normal_error, b.worst_case_normal, model.outputs[name].unit, None))
+    rows = [[n, e["signed"], e["at"], e["rms"], model.outputs[n].unit] for n, e in forces.efforts.items()]
+    rows += [[n, j["peak"], j["at"], None, "N"] for n, j in forces.joints.items()]
+    if forces.shaking is not None:
+        sh = forces.shaking
+        rows += [["shaking force", sh["force_peak"], sh["force_at"], sh["force_rms"], "N"],
+                 ["shaking moment", sh["moment_peak"], sh["moment_at"], sh["moment_rms"], "N*m"]]
+    parts.append(html_table(["quantity", "peak", f"at {cycle.input}", "rms", "unit"], rows,
+                            caption="Over the cycle (nominal; frictionless)", digits=6))
+    parts.append(_img(plots.value_bands(cycle.values, curves, title=f"{model.name}: forces over the cycle",
+                                        input_label=cycle.input), "the forces' bands"))
+    return _section("Forces", *parts)
+
+
 def _allocation(allocation, failed: str | None = None) -> str:
     if failed is not None:
         return _section("Tolerance allocation", _p(f"The allocation failed: {failed}", "note"))
@@ -313,6 +347,7 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             _problem(model, result), _position(model, result), _sensitivities(model, result, record),
             _worst_case(result), _monte_carlo(result, record), _limits(result), _sobol(result),
             _band(model, band, check, failed.get("band"), cycles, failed.get("cycle"), lockup, failed.get("lockup")),
+            _forces(model, result, band),
             _allocation(allocation, failed.get("allocation")),
             whatif_section(result, band, source=source) if result.sensitivity.varies else "",
             _section("What to tighten, what to relax",

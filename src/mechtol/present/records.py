@@ -13,6 +13,7 @@ import numpy as np
 
 from ..analysis.cycle import FLOOR
 from ..analysis.dlm import Sensitivity
+from ..analysis.forces import effort_check
 from ..analysis.precision import intervals, needed_for_fraction, needed_for_mean, needed_for_std
 from ..solver.assembly import Solution
 
@@ -57,8 +58,6 @@ def solution_record(solution: Solution) -> dict:
         "outputs": {k: number(v) for k, v in solution.outputs.items()},
     }
     if solution.model.statics is not None:
-        from ..analysis.forces import effort_check
-
         record["effort_check"] = {e.name: {"unit": e.unit, "equilibrium": number(e.equilibrium),
                                            "virtual_work": number(e.virtual_work), "difference": number(e.difference),
                                            "agrees": e.agrees} for e in effort_check(solution)}

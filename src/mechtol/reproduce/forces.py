@@ -9,6 +9,13 @@ DLM's along the sweep, checked by Monte Carlo through the nonlinear equations at
 The torque is checked two more ways: by virtual work at every position (d'Alembert's principle
 where the mechanism moves), and, for the quasi-static slider-crank, by its closed form
 -F . dx_B/dtheta2 with x_B = r cos(theta) + sqrt(l^2 - (r sin(theta) - e)^2).
+
+Examples
+--------
+The closed form at the drawing (60 deg), the torque ``mechtol solve`` prints for it:
+
+>>> round(float(closed_form_torque(60)), 6)
+-19.418637
 """
 
 from __future__ import annotations
