@@ -364,7 +364,9 @@ def check_lockup(kind, tmp):
 
 def check_allocation(kind, tmp):
     model = model_of(kind, tmp)
-    a = mechtol.allocate(model)
+    # a kind may need the re-allocation that mends a first-order answer the nonlinear check refutes
+    # (matrix.toml says why, per kind)
+    a = mechtol.allocate(model, iterations=KINDS[kind].get("allocation_iterations"))
     for name, spec in a.specs.items():
         assert spec.met, name
     # the second way: Monte Carlo through the nonlinear equations at the allocated tolerances

@@ -332,3 +332,20 @@ def test_the_report_page_shows_the_forces(problems, tmp_path):
     assert "two ways" in section and "<img" in section
     assert f"{forces.efforts['effort_theta2']['signed']:.6g}" in section
     assert f"{forces.joints['O2.F']['peak']:.6g}" in section
+
+
+def test_tolerances_allocated_against_the_torque_and_a_bearing_load(force_models):
+    # slider_crank_dynamics' [specs]: the torque's 3-sigma <= 0.05 N*m and the crank bearing's worst
+    # case <= 1 N over the turn, a cycle stall share <= 0.1 %. The allocation's claims checked on the
+    # allocated model by the DLM along an independent sweep (to 1e-6: IPOPT's constraint tolerance)
+    model = force_models["slider_crank_dynamics"]
+    a = mechtol.allocate(model)
+    assert all(s.met for s in a.specs.values())
+    allocated = model.with_tolerances(a.tolerances)
+    c = allocated.compiled
+    sens = mechtol.sensitivity_along(mechtol.sweep(allocated, "theta2"))
+    torque = max(3 * s.rss[c.index("outputs", "effort_theta2")] for s in sens)
+    bearing = max(s.worst_case[c.index("outputs", "O2.F")] for s in sens)
+    assert torque <= 0.05 * (1 + 1e-6) and bearing <= 1.0 * (1 + 1e-6)
+    assert max(torque / 0.05, bearing / 1.0) == pytest.approx(1.0, abs=1e-6)     # one of them binds
+    assert all(b.cost >= a.cost for b in a.baselines.values() if b.feasible)

@@ -51,6 +51,7 @@ Examples
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -74,6 +75,8 @@ from .worstcase import optimize, vertices
 
 __all__ = ["AUTO_ITERATIONS", "Allocation", "SpecResult", "Baseline", "Declared", "VertexCheck", "MonteCarloCheck",
            "PositionCheck", "CycleCheck", "allocate", "verify", "AllocationError"]
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -550,6 +553,14 @@ def allocate(model: Model, *, specs: Sequence[str] | None = None, iterations: in
     done, checks, verified, unverified = 0, None, None, None
     while True:
         t, status = nlp(rows, ratios, lo, hi, np.clip(declared, lo, hi), limits)
+        if status != "Solve_Succeeded":
+            # from the declared tolerances IPOPT may stray where a cycle bound's terms overflow (a spec
+            # far from met there); from the same tolerances scaled until every spec is met it stays inside
+            lam = _largest_factor(with_limits(rows, limits), np.clip(declared, lo, hi), ratios, lo, hi)
+            if lam is not None:
+                logger.info("allocation: IPOPT returned %s from the declared tolerances; again from them "
+                            "scaled by %.4g, where every spec is met", status, lam)
+                t, status = nlp(rows, ratios, lo, hi, np.clip(declared * lam, lo, hi), limits)
         if status != "Solve_Succeeded":
             raise SolveError(f"the allocation did not converge: IPOPT returned {status}")
         # IPOPT meets its constraints to ~1e-8: scale back by the largest common factor that

@@ -208,11 +208,10 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
             _known_tables(data)
             drawn = joints.derivation(data)
             data = drawn.tables
-        model = _build(data, source, default_name, Path(base) if base is not None else Path.cwd())
+        model = _build(data, source, default_name, Path(base) if base is not None else Path.cwd(),
+                       statics=drawn.statics if drawn is not None else None)
         if drawn is not None:
             model.derivation = drawn
-            if drawn.statics is not None:
-                model.attach_statics(drawn.statics)
         if compile:
             model.check()
             if drawn is not None:
@@ -256,7 +255,7 @@ def _known_tables(data: Mapping):
                                hint=did_you_mean(name, (*TABLES, *JOINT_TABLES)))
 
 
-def _build(data: Mapping, source: str, default_name: str, base: Path) -> Model:
+def _build(data: Mapping, source: str, default_name: str, base: Path, statics=None) -> Model:
     _known_tables(data)
     for name in JOINT_TABLES:
         if name in data:
@@ -362,6 +361,8 @@ def _build(data: Mapping, source: str, default_name: str, base: Path) -> Model:
         e = _entry("outputs", name, value, "expr")
         model.output(name, e.get("expr"), vector=e.get("vector"), unit=e.get("unit"), lsl=e.get("lsl"),
                      usl=e.get("usl"), rate=e.get("rate", 0), of=e.get("of"), norm=e.get("norm", False))
+    if statics is not None:             # the efforts and joint forces: outputs the specs may name
+        model.attach_statics(statics)
 
     corr = _table(data, "correlation")
     _check_keys(corr, ["pairs"], "correlation")
