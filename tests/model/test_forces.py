@@ -349,3 +349,29 @@ def test_tolerances_allocated_against_the_torque_and_a_bearing_load(force_models
     assert torque <= 0.05 * (1 + 1e-6) and bearing <= 1.0 * (1 + 1e-6)
     assert max(torque / 0.05, bearing / 1.0) == pytest.approx(1.0, abs=1e-6)     # one of them binds
     assert all(b.cost >= a.cost for b in a.baselines.values() if b.feasible)
+
+
+def test_an_imported_mechanism_takes_loads(tmp_path):
+    # a PMKS import (an inclined slider-crank) with a force along its slot and a weight at a coupler
+    # point: effort_input1 against virtual work by central differences of the solved positions alone,
+    # -(F ds/dq + W . dP/dq) (h = 1e-4 deg: truncation ~1e-9 relative)
+    from pathlib import Path
+
+    from mechtol.cli import main
+
+    source = Path(__file__).parent / "data" / "pmks" / "slider_crank_inclined.txt"
+    out = tmp_path / "imported.toml"
+    assert main(["import", "pmks", str(source), "--out", str(out), "--quiet"]) == 0
+    out.write_text(out.read_text() + '\n[loads]\npush = { along = "J3", force = -100 }\n'
+                   'weight = { force = [0, -20], at = "J4" }\n')
+    model = mechtol.load(out)
+    q0 = model.inputs["input1"].value
+    h = 1e-4
+    for dq in (0.0, 60.0, 200.0):
+        sol = mechtol.solve(model, at={"input1": q0 + dq})
+        up, down = (mechtol.solve(model, at={"input1": q0 + dq + s}).outputs for s in (h, -h))
+        ds = (up["travel_J3"] - down["travel_J3"]) / math.radians(2 * h) * MM
+        dy = (up["J4.y"] - down["J4.y"]) / math.radians(2 * h) * MM
+        expected = -(-100.0 * ds + -20.0 * dy)
+        assert sol.outputs["effort_input1"] == pytest.approx(expected, rel=1e-7, abs=1e-9)
+        assert mechtol.effort_check(sol)[0].agrees
