@@ -375,3 +375,22 @@ def test_an_imported_mechanism_takes_loads(tmp_path):
         expected = -(-100.0 * ds + -20.0 * dy)
         assert sol.outputs["effort_input1"] == pytest.approx(expected, rel=1e-7, abs=1e-9)
         assert mechtol.effort_check(sol)[0].agrees
+
+
+def test_a_force_output_takes_a_rating(problems):
+    # [outputs] may set the limits of a force the loads give (a motor's rating), nothing else of it; the
+    # share of builds whose torque passes 31 N*m anywhere: the true peak, 30.978 N*m at 262.5 deg between
+    # the 5-deg grid's positions, is one sigma (0.022 N*m) below it. Monte Carlo (refined between the
+    # positions) and first order agree within 3 standard errors and the first order's own
+    text = (problems / "slider_crank_dynamics.toml").read_text()
+    model = mechtol.loads(text + '\n[outputs]\neffort_theta2 = { lsl = -31, usl = 31 }\n"O2.F" = { usl = 1300 }\n')
+    assert (model.outputs["effort_theta2"].lsl, model.outputs["effort_theta2"].usl) == (-31.0, 31.0)
+    assert model.outputs["O2.F"].usl == 1300.0
+    r = mechtol.cycle_reliability(mechtol.sweep(model, "theta2"), "effort_theta2", samples=4000, seed=2)
+    se = math.sqrt(r.monte_carlo * (1 - r.monte_carlo) / 4000)
+    assert 0.1 < r.monte_carlo < 0.25
+    assert r.normal == pytest.approx(r.monte_carlo, abs=3 * se + 3 * r.normal_standard_error)
+    for bad, message in (('effort_theta2 = { expr = "1" }', "only its specification limits"),
+                         ('effort_theta2 = { lsl = 5, usl = 1 }', "must be below")):
+        with pytest.raises(ProblemError, match=message):
+            mechtol.loads(text + "\n[outputs]\n" + bad + "\n")

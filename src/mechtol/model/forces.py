@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi
 
@@ -127,6 +127,8 @@ class Statics:
     reference: float = 1.0
     #: the fixed parameters the entries' numbers became (m_crank, press_Fx ...)
     fixed: tuple[str, ...] = ()
+    #: specification limits of force outputs, name -> (lsl, usl): a motor's rating, a bearing's load
+    limits: tuple = ()
 
     @property
     def has_mass(self) -> bool:
@@ -272,6 +274,25 @@ class Statics:
             # the work per radian of an angle (N*m), per length unit of a travel: per metre (N)
             efforts.append(-total if link is not None else -total / L)
         return efforts
+
+
+def with_limits(statics: Statics, outputs: dict) -> Statics:
+    """``statics`` with the limits that ``[outputs]`` sets on its outputs (``effort_theta2 = { usl = 35 }``),
+    those entries taken out of ``outputs``: a force output is the loads', only its limits are the user's."""
+    names = {n for n, _, _ in statics.outputs}
+    limits = []
+    for name in [n for n in outputs if n in names]:
+        e = outputs.pop(name)
+        with located("outputs", name):
+            if not isinstance(e, Mapping) or not e or set(e) - {"lsl", "usl"}:
+                raise ProblemError(f"'{name}' is a force the loads give: only its specification limits may be set "
+                                   "here, { lsl = ..., usl = ... } (a motor's rating, a bearing's load)")
+            lsl = None if e.get("lsl") is None else checked_number(e["lsl"], "lsl")
+            usl = None if e.get("usl") is None else checked_number(e["usl"], "usl")
+            if lsl is not None and usl is not None and not lsl < usl:
+                raise ProblemError(f"lsl = {lsl:g} must be below usl = {usl:g}")
+            limits.append((name, lsl, usl))
+    return replace(statics, limits=tuple(limits)) if limits else statics
 
 
 def _value(value, name: str, unit: str, parameters: dict, where: str, *, positive=False) -> str:

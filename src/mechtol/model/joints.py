@@ -232,6 +232,9 @@ def derivation(data: Mapping, *, unit: str | None = None) -> Derivation:
             raise ProblemError(f"'{name}' names the value of a load or a mass: rename the parameter", table="parameters",
                                key=name)
     tables["parameters"].update(fixed)
+    if statics is not None:
+        tables["outputs"] = dict(tables["outputs"])
+        statics = forces.with_limits(statics, tables["outputs"])
     return Derivation(tables, loops, mobility, tuple(drivers), tuple(dims), joints, point, notes, statics)
 
 

@@ -592,10 +592,12 @@ class Model:
     def attach_statics(self, statics) -> None:
         """Solve the equilibrium of ``statics`` (:func:`mechtol.model.forces.statics`) with the
         position: its unknowns join U after the rates, its outputs (efforts, joint forces) join y."""
+        limits = {name: (lsl, usl) for name, lsl, usl in statics.limits}
         for name, expr, unit in statics.outputs:
             if name in self.outputs:
                 raise ProblemError(f"output '{name}' is declared twice", table="outputs", key=name)
-            self.outputs[name] = Output(name, expr, unit=unit)
+            lsl, usl = limits.get(name, (None, None))
+            self.outputs[name] = Output(name, expr, unit=unit, lsl=lsl, usl=usl)
         self.statics = statics
         self._compiled = None
 
