@@ -143,6 +143,33 @@ def misprint_duration():
     return _replace_everywhere(original, wrong)
 
 
+def drop_inertia():
+    """Newton-Euler without d'Alembert's inertia: every mechanism solved quasi-static, at any speed."""
+    from mechtol.model import forces
+    original = forces.Statics.equations
+
+    @functools.wraps(original)
+    def wrong(self, lookup, point, accelerate):
+        return original(self, lookup, point, None)
+
+    forces.Statics.equations = wrong
+    return 1
+
+
+def flip_pin_forces():
+    """Each revolute joint's force reported on its first link from its second (the sign of J.Fx, J.Fy)."""
+    from mechtol.model import model
+    original = model.Model.attach_statics
+
+    @functools.wraps(original)
+    def wrong(self, statics):
+        flipped = tuple((n, f"-({e})" if n.endswith((".Fx", ".Fy")) else e, u) for n, e, u in statics.outputs)
+        return original(self, dataclasses.replace(statics, outputs=flipped))
+
+    model.Model.attach_statics = wrong
+    return 1
+
+
 #: name -> (what it plants, the tests aimed at it)
 PLANTS = {
     "mirror_imports": (mirror_imports, ["tests/model/test_import_positions.py", "tests/model/test_joints.py",
@@ -155,6 +182,8 @@ PLANTS = {
     "flip_second_order": (flip_second_order, ["tests/analysis/test_beyond_first_order.py",
                                               "tests/analysis/test_motion.py", "tests/test_matrix.py"]),
     "misprint_duration": (misprint_duration, ["tests/test_robustness.py"]),
+    "drop_inertia": (drop_inertia, ["tests/model/test_forces.py", "tests/reproduce/test_reproduce_forces.py"]),
+    "flip_pin_forces": (flip_pin_forces, ["tests/model/test_forces.py"]),
 }
 
 
