@@ -394,3 +394,40 @@ def test_a_force_output_takes_a_rating(problems):
                          ('effort_theta2 = { lsl = 5, usl = 1 }', "must be below")):
         with pytest.raises(ProblemError, match=message):
             mechtol.loads(text + "\n[outputs]\n" + bad + "\n")
+
+
+def test_a_uniform_bar_is_its_density_times_its_volume(problems):
+    # the coupler as a steel bar (7800 kg/m^3, 20 mm^2) between A and B: m = rho A l, G at its middle,
+    # I = m l^2 / 12, against the independent Newton-Euler with those values at 100 rad/s
+    text = (problems / "slider_crank_forces.toml").read_text().split("[loads]")[0]
+    text += ('[mass]\ncoupler = { density = 7800, area = 20 }\n[loads]\npress = { force = [-500, 0], at = "B", '
+             'on = "block" }\n[inputs]\ntheta2 = { drives = ["O2", "A"], value = 60, unit = "deg", speed = 100, '
+             'speed_unit = "rad/s" }\n')
+    model = mechtol.loads(text)
+    m3 = 7800 * 20e-6 * 0.120
+    for th in (30, 150, 260):
+        ours = mechtol.solve(model, at={"theta2": th}).outputs
+        theirs = slider_crank(th, omega=100.0, masses=(0.0, 0.0, m3, m3 * 0.120**2 / 12, 0.0))
+        for key in ("effort_theta2", "A.Fx", "A.Fy", "B.F", "S.N"):
+            assert ours[key] == pytest.approx(theirs[key], rel=1e-9, abs=1e-9), (th, key)
+
+
+def test_a_spring_does_the_work_of_its_tension(problems):
+    # a spring (2000 N/m, free 50 mm) from a ground point to the coupler's pin B: quasi-static, the
+    # torque's work balances the spring's, effort dtheta - T dl = 0, so effort = T dl/dtheta (tension
+    # T = k (l - l0), l its length), dl/dtheta by central differences of the solved positions alone
+    # (h = 1e-4 deg: truncation ~1e-9 relative)
+    text = (problems / "slider_crank_forces.toml").read_text().split("[loads]")[0]
+    text = text.replace("[links]", 'H  = { at = [60.0, 60.0], links = ["ground"] }\n\n[links]')
+    text += ('[loads]\nspring = { spring = ["H", "B"], k = 2000, free_length = 50, on = ["ground", "block"] }\n'
+             '[inputs]\ntheta2 = { drives = ["O2", "A"], value = 60, unit = "deg" }\n')
+    model = mechtol.loads(text)
+    h = 1e-4
+    for th in (40, 100, 170):
+        def length(t):
+            o = mechtol.solve(model, at={"theta2": t}).outputs
+            return math.hypot(o["B.x"] - 60.0, o["B.y"] - 60.0) * MM
+        L = length(th)
+        dl = (length(th + h) - length(th - h)) / math.radians(2 * h)
+        expected = 2000.0 * (L - 0.050) * dl
+        assert mechtol.solve(model, at={"theta2": th}).outputs["effort_theta2"] == pytest.approx(expected, rel=1e-7)
