@@ -69,6 +69,12 @@ def element_forces(x1, y1, x2, y2, d, E, A, I):
 
     Works on numbers and on CasADi expressions alike.
     """
+    return section_forces(x1, y1, x2, y2, d, E, A, I)[0]
+
+
+def section_forces(x1, y1, x2, y2, d, E, A, I):
+    """(the 6 nodal forces, N, M1, M2) of a corotational element: its axial force (tension positive)
+    and the end moments in the chord's frame, from which its sections' stresses follow."""
     u1, v1, r1, u2, v2, r2 = d
     dx0, dy0 = x2 - x1, y2 - y1
     du, dv = u2 - u1, v2 - v1
@@ -86,7 +92,7 @@ def element_forces(x1, y1, x2, y2, d, E, A, I):
     M1, M2 = k * (4 * t1 + 2 * t2), k * (2 * t1 + 4 * t2)
     c, s = dx / L, dy / L
     shear = (M1 + M2) / L
-    return [-N * c - shear * s, -N * s + shear * c, M1, N * c + shear * s, N * s - shear * c, M2]
+    return [-N * c - shear * s, -N * s + shear * c, M1, N * c + shear * s, N * s - shear * c, M2], N, M1, M2
 
 
 @dataclass(frozen=True)
@@ -97,6 +103,12 @@ class _Line:
     E: str
     A: str
     I: str
+    #: the beam's name (its outputs' prefix), its outer-fibre distance, a stress concentration factor at
+    #: one of its end points ({point: factor}); rigid: a rigid body between a and b, no beam at all
+    name: str | None = None
+    c: str | None = None
+    kt: tuple = ()
+    rigid: bool = False
 
 
 class Frame:
@@ -108,13 +120,17 @@ class Frame:
     """
 
     def __init__(self, name: str, *, length_unit: str | None = None,
-                 condition_limit: float = CONDITION_LIMIT):
-        self.model = Model(name, length_unit=length_unit, condition_limit=condition_limit)
+                 condition_limit: float = CONDITION_LIMIT, model: Model | None = None):
+        #: the model the frame becomes: its own, or one given (a problem file's, whose parameters,
+        #: inputs and other tables are declared on it)
+        self.model = model if model is not None else Model(name, length_unit=length_unit,
+                                                          condition_limit=condition_limit)
         self.points: dict[str, tuple[str, str]] = {}
         self.lines: list[_Line] = []
         self.supports: dict[str, dict[int, str]] = {}
         self.loads: dict[str, dict[int, str]] = {}
         self._outputs: list[tuple[str, str, str, int, str | None]] = []
+        self._stresses: list[tuple] = []
         self._built = False
 
     def __getstate__(self):
@@ -135,11 +151,37 @@ class Frame:
             raise ProblemError(f"unknown point '{name}'")
         return name
 
-    def line(self, a: str, b: str, elements: int, *, E, A, I) -> None:
-        """Beam elements from keypoint a to b (``elements`` of equal length) with section E, A, I."""
-        if not isinstance(elements, int) or elements < 1:
+    def line(self, a: str, b: str, elements: int, *, E, A, I, name: str | None = None, c=None,
+             kt: dict | None = None) -> None:
+        """Beam elements from keypoint a to b (``elements`` of equal length) with section E, A, I.
+
+        ``name`` names the beam (for :meth:`stress`); ``c`` is its outer fibre's distance from the
+        neutral axis (half the in-plane width of a rectangle), ``kt`` a stress concentration factor at
+        an end point, ``{point: factor}``."""
+        if isinstance(elements, bool) or not isinstance(elements, int) or elements < 1:
             raise ProblemError(f"a line needs a whole number of elements >= 1, got {elements!r}")
-        self.lines.append(_Line(self._point(a), self._point(b), elements, str(E), str(A), str(I)))
+        for point, factor in (kt or {}).items():
+            if point not in (a, b):
+                raise ProblemError(f"kt: '{point}' is not an end of the beam ({a}, {b})")
+        self.lines.append(_Line(self._point(a), self._point(b), elements, str(E), str(A), str(I), name,
+                                None if c is None else str(c), tuple((p, str(f)) for p, f in (kt or {}).items())))
+
+    def rigid(self, a: str, b: str, *, name: str | None = None) -> None:
+        """A rigid body between keypoints a and b: b moves with a's translation and rotation (three
+        constraint equations, their forces three more unknowns: not a very stiff beam, which would
+        spoil the conditioning)."""
+        self.lines.append(_Line(self._point(a), self._point(b), 1, "0", "0", "0", name, rigid=True))
+
+    def stress(self, beam: str, *, unit: str | None = None, strength=None, length_unit: str | None = None) -> None:
+        """Outputs of the named beam: ``BEAM.stress``, the largest |N|/A + |M| c/I over its elements' end
+        sections (its kt where given), ``BEAM.stress_at``, that section's distance from the beam's first
+        point, and with ``strength`` (an expression) ``BEAM.margin`` = strength - stress."""
+        line = next((ln for ln in self.lines if ln.name == beam), None)
+        if line is None or line.rigid:
+            raise ProblemError(f"'{beam}' is not a beam of the frame")
+        if line.c is None:
+            raise ProblemError(f"beam '{beam}' has no outer-fibre distance c: its stress is not defined")
+        self._stresses.append((beam, unit, None if strength is None else str(strength), length_unit))
 
     def support(self, point: str, *, ux=None, uy=None, rz=None) -> None:
         """Prescribe displacements at a keypoint (expressions or numbers); None leaves a DOF free.
@@ -209,11 +251,25 @@ class Frame:
             # displacements in the frame's length unit; a rotation in radians, left without a unit (an
             # angle unit would have it wrapped into a turn, which a beam's rotation is not)
             self.model.unknown(self._dof_name(node, c), 0.0, unit=self.model.length_unit if c < 2 else None)
+        for i, ln in enumerate(self.lines):
+            if ln.rigid:                # the constraint's forces on b from a (x, y) and its moment
+                for k in range(3):
+                    self.model.unknown(self._multiplier(i, k), 0.0)
         units = {name: unit for _, name, _, _, unit in self._outputs}
+        for beam, unit, strength, length_unit in self._stresses:
+            units[f"{beam}.stress"] = unit
+            units[f"{beam}.stress_at"] = length_unit
+            if strength is not None:
+                units[f"{beam}.margin"] = unit
         # a partial of the bound method, not a lambda: the model pickles (a Dask worker rebuilds its graph)
-        self.model.extend(functools.partial(self._graph, nodes=nodes, elements=elements), outputs=units)
+        self.model.extend(functools.partial(self._graph, nodes=nodes, elements=elements), outputs=units,
+                          generated=True)
         self._built = True
         return self.model
+
+    def _multiplier(self, i: int, k: int) -> str:
+        ln = self.lines[i]
+        return f"rigid_{ln.name or i}_{'xyz'[k]}"
 
     def _prescribed(self, node) -> dict:
         """The supported components of a node, {component: expression}."""
@@ -248,10 +304,29 @@ class Frame:
             disp.append([expr(prescribed[c]) if c in prescribed else lookup(self._dof_name(node, c))
                          for c in range(3)])
         f_int = [[casadi.SX(0)] * 3 for _ in nodes]
-        sections = [(expr(ln.E), expr(ln.A), expr(ln.I)) for ln in self.lines]
+        sections = [None if ln.rigid else (expr(ln.E), expr(ln.A), expr(ln.I)) for ln in self.lines]
+        constraints = {}
+        section_loads = {}          # line -> [(element's N, M at its a end, M at its b end)]
         for i, a, b in elements:
+            if self.lines[i].rigid:
+                # b = a + R(r_a) (b0 - a0), r_b = r_a; the multipliers lam are the constraint's force on b
+                # (x, y) and moment, -lam (and lam's moment about a) on a
+                dx, dy = xy[b][0] - xy[a][0], xy[b][1] - xy[a][1]
+                ua, va, ra = disp[a]
+                ub, vb, rb = disp[b]
+                ca, sa = casadi.cos(ra), casadi.sin(ra)
+                lam = [lookup(self._multiplier(i, k)) for k in range(3)]
+                constraints[i] = [ub - ua - (ca * dx - sa * dy - dx), vb - va - (sa * dx + ca * dy - dy), rb - ra]
+                f_int[b][0] += lam[0]
+                f_int[b][1] += lam[1]
+                f_int[b][2] += lam[2]
+                f_int[a][0] -= lam[0]
+                f_int[a][1] -= lam[1]
+                f_int[a][2] += lam[0] * (sa * dx + ca * dy) - lam[1] * (ca * dx - sa * dy) - lam[2]
+                continue
             E, A, I = sections[i]
-            f = element_forces(xy[a][0], xy[a][1], xy[b][0], xy[b][1], disp[a] + disp[b], E, A, I)
+            f, N, M1, M2 = section_forces(xy[a][0], xy[a][1], xy[b][0], xy[b][1], disp[a] + disp[b], E, A, I)
+            section_loads.setdefault(i, []).append((N, M1, M2))
             for c in range(3):
                 f_int[a][c] = f_int[a][c] + f[c]
                 f_int[b][c] = f_int[b][c] + f[3 + c]
@@ -264,6 +339,9 @@ class Frame:
         equations = {}
         for k, node, c in self._free_dofs(nodes):     # the same order as the unknowns
             equations[f"eq_{self._dof_name(node, c)}"] = f_int[k][c] - f_ext[k][c]
+        for i, g in constraints.items():
+            for k in range(3):
+                equations[f"rigid_{self.lines[i].name or i}_{'xyz'[k]}"] = g[k]
         outputs = {}
         for kind, name, p, c, _ in self._outputs:
             k = nodes.index(("point", p))
@@ -276,7 +354,40 @@ class Frame:
                 outputs[name] = disp[k][c]
             else:
                 outputs[name] = xy[k][c] + disp[k][c]
+        for beam, _, strength, _ in self._stresses:
+            i = next(j for j, ln in enumerate(self.lines) if ln.name == beam)
+            stress, at = self._stress(i, section_loads[i], expr)
+            outputs[f"{beam}.stress"] = stress
+            outputs[f"{beam}.stress_at"] = at
+            if strength is not None:
+                outputs[f"{beam}.margin"] = expr(strength) - stress
         return equations, outputs
+
+    def _stress(self, i, loads, expr):
+        """The largest |N|/A + |M| c / I over the beam's element-end sections (times its kt at a
+        named end), and that section's distance from the beam's first point (undeformed)."""
+        ln = self.lines[i]
+        _, A, I = (expr(ln.E), expr(ln.A), expr(ln.I))
+        c = expr(ln.c)
+        kt = {p: expr(f) for p, f in ln.kt}
+        (xa, ya), (xb, yb) = (tuple(expr(v) for v in self.points[p]) for p in (ln.a, ln.b))
+        length = casadi.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)
+        best, at = None, None
+        n = ln.elements
+        for k, (N, M1, M2) in enumerate(loads):
+            for end, M in ((k, M1), (k + 1, M2)):
+                sigma = casadi.fabs(N) / A + casadi.fabs(M) * c / I
+                if end == 0 and ln.a in kt:
+                    sigma = sigma * kt[ln.a]
+                if end == n and ln.b in kt:
+                    sigma = sigma * kt[ln.b]
+                where = length * end / n
+                if best is None:
+                    best, at = sigma, where
+                else:
+                    at = casadi.if_else(sigma > best, where, at)
+                    best = casadi.fmax(sigma, best)
+        return best, at
 
     def nodes_xy(self, solution):
         """Initial and deformed nodal coordinates (two (n, 2) arrays) and the elements (node pairs).

@@ -550,7 +550,8 @@ def _outputs(model, lookup, on_angle, extension_outputs, vectors, rates):
                 if out.norm:
                     comps = [casadi.sqrt(sum(c * c for c in comps))]
                 y += comps
-                y_scale += [rate_scale(out.unit, out.rate, model.length_unit)] * len(comps)
+                y_scale += [unit_scale(out.unit) if out.along else rate_scale(out.unit, out.rate, model.length_unit)
+                            ] * len(comps)
             elif out.extension is not None:
                 if (out.extension, out.name) not in extension_outputs:
                     raise ProblemError("declared by an extension that did not build it")

@@ -180,6 +180,8 @@ class Model:
         #: the loads and masses of a mechanism as drawn (:class:`mechtol.model.forces.Statics`): its
         #: equilibrium is solved with the position (None: no forces)
         self.statics = None
+        #: the beam frame a problem file's [frame] built on this model (mechtol.compliant.frames), or None
+        self.frame = None
         self._compiled: CompiledModel | None = None
 
     # -- declaring -----------------------------------------------------------------
@@ -567,7 +569,7 @@ class Model:
         new._compiled = None
         return new
 
-    def extend(self, builder, outputs: dict[str, str | None] | None = None) -> None:
+    def extend(self, builder, outputs: dict[str, str | None] | None = None, *, generated: bool = False) -> None:
         """Add equations and outputs built directly as CasADi expressions.
 
         ``builder(lookup)`` is called once, when the model compiles; ``lookup(name)``
@@ -577,11 +579,14 @@ class Model:
         of name -> SX. ``outputs`` here declares those outputs' names and units
         (name -> unit or None), so that they are known before compiling. This is how a
         nonlinear beam finite-element model (:mod:`mechtol.compliant.fea`) becomes one more h.
+        ``generated``: the outputs' names are mechtol's own (``tip.uy``, with a dot, as a joint's
+        ``A.x``), not checked as a user's names are.
         """
         index = len(self.extensions)
         for name, unit in (outputs or {}).items():
             with located("outputs", str(name)):
-                check_name(name)
+                if not generated:
+                    check_name(name)
                 if name in self.outputs:
                     raise ProblemError(f"output '{name}' is declared twice")
                 unit_scale(unit)

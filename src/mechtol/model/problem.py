@@ -35,6 +35,7 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from ..compliant import frames
 from ..errors import ProblemError, checked_number, did_you_mean, located
 from . import fits, joints
 from .declarations import DesignSpec
@@ -60,6 +61,8 @@ TABLES = {
     "features": None,
     "model_form": None,
     "design": ("variables", "objective", "point", "over", "sigma_level", "within", "at", "margin"),
+    # a compliant frame of beams (mechtol.compliant.frames): its own sub-tables, read there
+    "frame": None,
 }
 #: the tables of a mechanism described by its joints (:mod:`mechtol.model.joints`), turned into the
 #: others before the model is built; with them [problem] also takes ``tolerance`` and ``point``, and
@@ -355,7 +358,11 @@ def _build(data: Mapping, source: str, default_name: str, base: Path, statics=No
         _expression(value, "equations", name)
         model.equation(value, name=name)
 
+    stiffness = {}
     for name, value in _table(data, "outputs").items():
+        if "frame" in data and isinstance(value, dict) and "stiffness" in value:
+            stiffness[name] = value         # the frame's outputs are not declared yet: after it
+            continue
         if not isinstance(value, dict):
             _expression(value, "outputs", name)
         e = _entry("outputs", name, value, "expr")
@@ -363,6 +370,8 @@ def _build(data: Mapping, source: str, default_name: str, base: Path, statics=No
                      usl=e.get("usl"), rate=e.get("rate", 0), of=e.get("of"), norm=e.get("norm", False))
     if statics is not None:             # the efforts and joint forces: outputs the specs may name
         model.attach_statics(statics)
+    if "frame" in data:                 # the beams' displacements, reactions and stresses: outputs too
+        frames.attach(model, data["frame"], stiffness)
 
     corr = _table(data, "correlation")
     _check_keys(corr, ["pairs"], "correlation")

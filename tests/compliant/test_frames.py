@@ -1,0 +1,123 @@
+"""Compliant frames in problem files (issue 40): the fixed-guided beam against its references."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, optimize
+
+import mechtol
+from mechtol.compliant.beams import end_deflected
+from mechtol.errors import ProblemError
+
+L, W, T, E = 500.0, 5.0, 25.0, 169000.0           # um, um, um, MPa (uN/um^2): problems/fixed_guided.toml
+I, A = T * W**3 / 12, W * T
+
+
+@pytest.fixture(scope="module")
+def guided(problems):
+    return mechtol.load(problems / "fixed_guided.toml")
+
+
+def test_a_small_push_takes_12_ei_d_over_l_cubed(guided):
+    # Euler-Bernoulli elements are exact for end loads: at d/L = 1e-3 only the geometric nonlinearity,
+    # ~(d/L)^2 = 1e-6, parts the frame from 12 E I d / L^3
+    out = mechtol.solve(guided, at={"d": 0.5}).outputs
+    assert -out["tip.Ry"] == pytest.approx(12 * E * I * 0.5 / L**3, rel=1e-5)
+    assert out["root.Ry"] == pytest.approx(-out["tip.Ry"], rel=1e-9)          # the beam's balance (solve tol.)
+    # the root's bending stress M c / I with M = 6 E I d / L^2 (the largest: root and tip alike)
+    assert out["flexure.stress"] == pytest.approx(6 * E * I * 0.5 / L**2 * (W / 2) / I, rel=1e-5)
+    assert out["flexure.margin"] == pytest.approx(1200.0 - out["flexure.stress"], rel=1e-12)
+    assert out["k"] == pytest.approx(-12 * E * I / L**3, rel=1e-5)
+
+
+def test_a_large_push_is_the_elastica_of_two_half_cantilevers(guided):
+    # issue 40: at d/L = 0.3 the guided beam is two cantilevers of L/2 deflected d/2 at the inflection
+    # point (no axial force: the guided end is free along the beam), from the project's exact beams,
+    # within 0.5 % with 40 elements (the corotational mesh's error is ~1e-4 here)
+    d = 0.3 * L
+    out = mechtol.solve(guided, at={"d": d}).outputs
+    exact = end_deflected(d / 2, L / 2, E * I).load
+    assert -out["tip.Ry"] == pytest.approx(exact, rel=5e-3)
+    assert "tip.Rx" not in out                 # the guided end is free along the beam: no reaction there
+
+
+def _held_elastica(d):
+    """The fixed-guided beam with its guided end also held along it: the extensible elastica
+    (EI theta' = M, x' = (1 + eps) cos theta, y' = (1 + eps) sin theta, eps = N / EA), shot from the
+    root for the tip force (Fx, Fy) and moment M_L that put the tip at (L, -d) with theta = 0; solved in
+    units of the linear force F0 = 12 EI d / L^3, its moment F0 L / 2 and the stretch's tension."""
+    f0, m0 = 12 * E * I * d / L**3, 6 * E * I * d / L**2
+    n0 = E * A * 0.6 * (d / L) ** 2          # the tension of the cubic deflection's stretch, (3/5)(d/L)^2
+
+    def rhs(s, z, p):
+        x, y, th = z
+        fx, fy, ml = p[0] * n0, p[1] * f0, p[2] * m0
+        m = ml + (L - x) * fy - (-d - y) * fx
+        eps = (fx * np.cos(th) + fy * np.sin(th)) / (E * A)
+        return np.vstack([(1 + eps) * np.cos(th), (1 + eps) * np.sin(th), m / (E * I)])
+
+    def bc(za, zb, p):
+        return np.array([za[0], za[1], za[2], (zb[0] - L) / d, (zb[1] + d) / d, zb[2] * L / d])
+
+    s = np.linspace(0, L, 201)
+    xi = s / L
+    start = np.vstack([s, -d * (3 * xi**2 - 2 * xi**3), -d / L * (6 * xi - 6 * xi**2)])
+    sol = integrate.solve_bvp(rhs, bc, s, start, p=[1.0, -1.0, 1.0], tol=1e-10, max_nodes=100_000)
+    assert sol.success, sol.message
+    return sol.p[0] * n0, sol.p[1] * f0, sol.p[2] * m0
+
+
+def test_a_held_guide_stiffens_as_the_beam_stretches(problems):
+    # the same beam with the guided end held along it too: stretching stiffens it (at d = 20 um the force
+    # is 1.6 x the free guide's). Against the extensible elastica shot in the test, within 0.2 % (the
+    # 40-element mesh and the corotational element's small-strain axial law)
+    text = (problems / "fixed_guided.toml").read_text().replace('tip  = { uy = "-d", rz = 0 }',
+                                                              'tip  = { ux = 0, uy = "-d", rz = 0 }')
+    model = mechtol.loads(text)
+    for d in (5.0, 20.0):
+        out = mechtol.solve(model, at={"d": d}).outputs
+        fx, fy, _ = _held_elastica(d)
+        assert out["tip.Ry"] == pytest.approx(fy, rel=2e-3)
+        assert out["tip.Rx"] == pytest.approx(fx, rel=2e-3)
+    free = mechtol.solve(mechtol.load(problems / "fixed_guided.toml"), at={"d": 20.0}).outputs["tip.Ry"]
+    assert out["tip.Ry"] / free > 1.5
+
+
+def test_the_sensitivities_are_central_differences_of_the_solve(guided):
+    # DLM of the force and the stress to w, t and E against central differences of the nonlinear solve
+    # (steps 1e-4 of each: truncation ~1e-8 relative)
+    sol = mechtol.solve(guided, at={"d": 20.0})
+    s = mechtol.sensitivity(sol)
+    for p, h in (("w", 5e-4), ("t", 2.5e-3), ("E", 16.9)):
+        up = mechtol.solve(_moved(guided, p, h), at={"d": 20.0}).outputs
+        down = mechtol.solve(_moved(guided, p, -h), at={"d": 20.0}).outputs
+        for out in ("tip.Ry", "flexure.stress"):
+            fd = (up[out] - down[out]) / (2 * h)
+            # the derivative's own scale, |out| / |p|: the stress does not depend on t (M c / I with M ~ E I)
+            scale = abs(sol.outputs[out]) / abs(guided.parameters[p].nominal)
+            assert s.of(out)[p] == pytest.approx(fd, rel=1e-6, abs=1e-7 * scale), (p, out)
+
+
+def _moved(model, name, h):
+    from mechtol.analysis.design import with_nominals
+
+    return with_nominals(model, {name: model.parameters[name].nominal + h})
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('flexure = { from = "root"', 'flexure = { from = "nowhere"'), r"from = 'nowhere' is not a node"),
+    (('E = "E", w = "w", t = "t"', 'E = "E", w = "w"'), r"a rectangular section is w and t"),
+    (('root = "fixed"', 'root = "clamped"'), r"unknown support 'clamped'"),
+    (('elements = 40', 'elements = 0'), r"whole number of elements"),
+    (('elements = 40', 'elemnts = 40'), r"unknown key 'elemnts'"),
+    (('tip  = { uy = "-d", rz = 0 }', 'tip  = { uz = 1 }'), r"unknown component 'uz'"),
+    (('k = { stiffness = "tip.Ry", of = "d" }', 'k = { stiffness = "tip.Fy", of = "d" }'), r"not an output of the frame"),
+])
+def test_a_bad_frame_is_refused_where_it_is(problems, edit, message):
+    text = (problems / "fixed_guided.toml").read_text()
+    assert edit[0] in text
+    with pytest.raises(ProblemError, match=message):
+        mechtol.loads(text.replace(*edit))
