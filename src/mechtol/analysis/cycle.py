@@ -392,10 +392,11 @@ def _with_rates(model, input, owner, order) -> tuple[Model, list[str]]:
                               acceleration_unit=None)
     names = []
     for r in range(1, order + 1):
-        name, i = f"{owner}_d{r}", 0
+        stem = owner.replace(".", "_")         # a generated output's name (a frame's tip.Ry) has a dot
+        name, i = f"{stem}_d{r}", 0
         while name in m.outputs or any(name in o.components for o in m.outputs.values()):
             i += 1
-            name = f"{owner}_d{r}_{i}"
+            name = f"{stem}_d{r}_{i}"
         m.output(name, rate=r, of=owner, unit=_rate_unit(model.outputs[owner].unit, r))
         names.append(name)
     return m, names
