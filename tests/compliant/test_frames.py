@@ -121,3 +121,18 @@ def test_a_bad_frame_is_refused_where_it_is(problems, edit, message):
     assert edit[0] in text
     with pytest.raises(ProblemError, match=message):
         mechtol.loads(text.replace(*edit))
+
+
+def test_the_force_gauge_as_a_frame_is_its_closed_form(problems):
+    # thesis Section 3.3: the gauge's 12 fixed-guided beams on a rigid shuttle (problems/force_gauge_frame.toml)
+    # against problems/force_gauge.toml's closed forms (3.9) and (3.10), which correct the linear beam by
+    # the thesis' error functions fitted to the elastica: at d = 20 um within 0.1 % (their fit's accuracy:
+    # found 0.02 % and 0.05 %); at d = 1 um the linear 2 Np E w h^3 d / L^3 within 1e-4
+    frame = mechtol.load(problems / "force_gauge_frame.toml")
+    closed = mechtol.load(problems / "force_gauge.toml")
+    got = mechtol.solve(frame, at={"d": 20.0}).outputs
+    ref = mechtol.solve(closed, at={"d": 20.0}).outputs
+    assert -got["s1.Ry"] == pytest.approx(ref["F"], rel=1e-3)
+    assert max(got[f"b{k}.stress"] for k in range(1, 13)) == pytest.approx(ref["S"], rel=1e-3)
+    small = mechtol.solve(frame, at={"d": 1.0}).outputs["s1.Ry"]
+    assert -small == pytest.approx(2 * 6 * 162000 * 3.5 * 3.0**3 * 1.0 / 150.0**3, rel=1e-4)

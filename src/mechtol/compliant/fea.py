@@ -248,9 +248,10 @@ class Frame:
             if k not in used:
                 raise ProblemError(f"point '{node[1]}' belongs to no line")
         for _, node, c in self._free_dofs(nodes):
-            # displacements in the frame's length unit; a rotation in radians, left without a unit (an
-            # angle unit would have it wrapped into a turn, which a beam's rotation is not)
-            self.model.unknown(self._dof_name(node, c), 0.0, unit=self.model.length_unit if c < 2 else None)
+            # displacements in the frame's length unit; a rotation in "rad", never wrapped into a turn (only
+            # "deg" unknowns are), whose radian is its yardstick where every rotation vanishes (a rigid
+            # shuttle that does not turn: a yardstick of 0 made round-off its residual)
+            self.model.unknown(self._dof_name(node, c), 0.0, unit=self.model.length_unit if c < 2 else "rad")
         for i, ln in enumerate(self.lines):
             if ln.rigid:                # the constraint's forces on b from a (x, y) and its moment
                 for k in range(3):
