@@ -29,7 +29,7 @@ from mechtol.analysis.design import DesignSpec, design, with_nominals
 from mechtol.analysis.montecarlo import sample
 from mechtol.analysis.sobol import sobol
 from mechtol.cli import main
-from mechtol.compliant.fea import Frame
+from mechtol.model.frame import Frame
 from mechtol.errors import MechtolError
 from mechtol.solver.batch import OK, solve_many
 

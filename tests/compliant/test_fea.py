@@ -4,7 +4,7 @@ import pytest
 
 import mechtol
 from mechtol.compliant.beams import end_deflected, end_loaded
-from mechtol.compliant.fea import Frame
+from mechtol.model.frame import Frame
 from mechtol.errors import ProblemError
 
 E, W, H, L = 162000.0, 2.0, 3.0, 200.0

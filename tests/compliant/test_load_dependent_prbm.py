@@ -8,7 +8,7 @@ import pytest
 
 import mechtol
 from mechtol.compliant import beams, prbm
-from mechtol.compliant.fea import Frame
+from mechtol.model.frame import Frame
 from mechtol.model import prbm_fits
 
 

@@ -122,7 +122,7 @@ class Output:
     of: str | None = None
     norm: bool = False
     axes: tuple[str, ...] | None = None
-    #: a derivative along this input rather than in time (a frame's stiffness, mechtol.compliant.frames):
+    #: a derivative along this input rather than in time (a frame's stiffness, mechtol.model.frames):
     #: the rate at the input's unit speed, in the output's unit per the input's
     along: str | None = None
 

@@ -180,7 +180,7 @@ class Model:
         #: the loads and masses of a mechanism as drawn (:class:`mechtol.model.forces.Statics`): its
         #: equilibrium is solved with the position (None: no forces)
         self.statics = None
-        #: the beam frame a problem file's [frame] built on this model (mechtol.compliant.frames), or None
+        #: the beam frame a problem file's [frame] built on this model (mechtol.model.frames), or None
         self.frame = None
         self._compiled: CompiledModel | None = None
 
@@ -578,7 +578,7 @@ class Model:
         :func:`mechtol.model.expression.parse`. It returns ``(equations, outputs)``: dicts
         of name -> SX. ``outputs`` here declares those outputs' names and units
         (name -> unit or None), so that they are known before compiling. This is how a
-        nonlinear beam finite-element model (:mod:`mechtol.compliant.fea`) becomes one more h.
+        nonlinear beam finite-element model (:mod:`mechtol.model.frame`) becomes one more h.
         ``generated``: the outputs' names are mechtol's own (``tip.uy``, with a dot, as a joint's
         ``A.x``), not checked as a user's names are.
         """

@@ -35,9 +35,8 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from ..compliant import frames
 from ..errors import ProblemError, checked_number, did_you_mean, located
-from . import fits, joints
+from . import fits, frames, joints
 from .declarations import DesignSpec
 from .model import Model
 
@@ -61,7 +60,7 @@ TABLES = {
     "features": None,
     "model_form": None,
     "design": ("variables", "objective", "point", "over", "sigma_level", "within", "at", "margin"),
-    # a compliant frame of beams (mechtol.compliant.frames): its own sub-tables, read there
+    # a compliant frame of beams (mechtol.model.frames): its own sub-tables, read there
     "frame": None,
 }
 #: the tables of a mechanism described by its joints (:mod:`mechtol.model.joints`), turned into the

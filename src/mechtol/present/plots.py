@@ -302,16 +302,19 @@ def curves(series, *, title: str, xlabel: str, ylabel: str, logy: bool = False, 
     return fig
 
 
-def frame(initial, deformed, elements, *, title: str, unit: str = ""):
-    """A beam FE model: elements undeformed (grey) and deformed (black), nodes as dots."""
-    fig, ax = _pyplot().subplots(figsize=(7, 6.5))
+def frame(initial, deformed, elements, *, title: str, unit: str = "", equal: bool = True):
+    """A beam FE model: elements undeformed (grey) and deformed (black), nodes as dots. ``equal``:
+    at true scale; False draws a slender frame (a flexure 100 times longer than it deflects) on axes
+    of their own scales, which the title should say."""
+    fig, ax = _pyplot().subplots(figsize=(7, 6.5) if equal else (8, 3.6))
     for k, (xy, style) in enumerate(((initial, dict(color="0.65", lw=1.2, ls="--")),
                                      (deformed, dict(color="k", lw=1.6)))):
         for n, (a, b) in enumerate(elements):
             ax.plot([xy[a, 0], xy[b, 0]], [xy[a, 1], xy[b, 1]],
                     label=(("undeformed", "deformed")[k] if n == 0 else None), **style)
     ax.plot(deformed[:, 0], deformed[:, 1], ".", color="tab:blue", ms=2.5, label="nodes")
-    ax.set_aspect("equal")
+    if equal:
+        ax.set_aspect("equal")
     _plane(ax, unit, title)
     return fig
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.dlm import sensitivity
-from ..compliant.fea import Frame
+from ..model.frame import Frame
 from ..present import plots
 from ..solver.assembly import solve
 from . import thesis

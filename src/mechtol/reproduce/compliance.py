@@ -18,7 +18,7 @@ import numpy as np
 from ..analysis.comparison import compare
 from ..analysis.dlm import sensitivity
 from ..compliant import beams, prbm
-from ..compliant.fea import Frame
+from ..model.frame import Frame
 from ..model import prbm_fits
 from ..present import plots
 from ..solver.assembly import solve, sweep

@@ -1,4 +1,4 @@
-"""Compliant frames in problem files: a ``[frame]`` table read into a :class:`~mechtol.compliant.fea.Frame`.
+"""Compliant frames in problem files: a ``[frame]`` table read into a :class:`~mechtol.model.frame.Frame`.
 
 The frame is the project's geometrically nonlinear corotational beam model, one more h(X, U; q) = 0,
 so every analysis takes it. Units as declared and consistent: a length unit (``[problem]
@@ -69,9 +69,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
 from ..errors import ProblemError, checked_number, did_you_mean, located
-from ..model.declarations import Output
-from ..model.expression import check_name
-from .fea import CONDITION_LIMIT, Frame
+from .declarations import Output
+from .expression import check_name
+from .frame import CONDITION_LIMIT, Frame
 
 __all__ = ["attach", "FRAME_KEYS", "BEAM_KEYS", "SUPPORTS"]
 
