@@ -136,3 +136,15 @@ def test_the_force_gauge_as_a_frame_is_its_closed_form(problems):
     assert max(got[f"b{k}.stress"] for k in range(1, 13)) == pytest.approx(ref["S"], rel=1e-3)
     small = mechtol.solve(frame, at={"d": 1.0}).outputs["s1.Ry"]
     assert -small == pytest.approx(2 * 6 * 162000 * 3.5 * 3.0**3 * 1.0 / 150.0**3, rel=1e-4)
+
+
+def test_the_report_draws_the_frame(problems, tmp_path):
+    # the report page's picture of the frame at the operating point, and its force among the results
+    from mechtol.cli import main
+
+    assert main(["report", str(problems / "fixed_guided.toml"), "--format", "html", "--out", str(tmp_path / "r"),
+                 "--samples", "2000", "--quiet"]) == 0
+    page = (tmp_path / "r" / "report.html").read_text()
+    section = page[page.index("<h2>The frame</h2>"):]
+    section = section[:section.index("<h2>", 5)]
+    assert "40 beam elements" in section and "<img" in section and "d = 20 um" in section

@@ -311,6 +311,20 @@ def _forces(model, result, band) -> str:
     return _section("Forces", *parts)
 
 
+def _frame(model, result) -> str:
+    """A beam frame (a problem file's [frame]) drawn undeformed and deformed at the position."""
+    if model.frame is None:
+        return ""
+    initial, moved, elements = model.frame.nodes_xy(result.solution)
+    span = np.ptp(np.vstack([initial, moved]), axis=0)
+    slender = bool(span.min() < 0.1 * span.max())          # a flexure: its deflection drawn on its own scale
+    at = result.solution.compiled.format_at(result.solution.q)
+    fig = plots.frame(initial, moved, elements, equal=not slender, unit=model.length_unit or "",
+                      title=f"{model.name} at {at}" + (" (y exaggerated)" if slender else ""))
+    return _section("The frame", _p(f"{len(elements)} beam elements, undeformed (dashed) and deformed at {at}."),
+                    _img(fig, "the frame"))
+
+
 def _allocation(allocation, failed: str | None = None) -> str:
     if failed is not None:
         return _section("Tolerance allocation", _p(f"The allocation failed: {failed}", "note"))
@@ -347,7 +361,7 @@ def report_html(result, *, source: str | None = None, source_text: str | None = 
             _problem(model, result), _position(model, result), _sensitivities(model, result, record),
             _worst_case(result), _monte_carlo(result, record), _limits(result), _sobol(result),
             _band(model, band, check, failed.get("band"), cycles, failed.get("cycle"), lockup, failed.get("lockup")),
-            _forces(model, result, band),
+            _frame(model, result), _forces(model, result, band),
             _allocation(allocation, failed.get("allocation")),
             whatif_section(result, band, source=source) if result.sensitivity.varies else "",
             _section("What to tighten, what to relax",
