@@ -221,7 +221,19 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
     X = c.parameter_vector(parameters)
     q_target = c.input_vector(at)
     q = q_target.copy() if guess is not None else c.input_values.copy()
-    U, res = _from_guess(model, _guess_vector(c, guess), X, q)
+    try:
+        U, res = _from_guess(model, _guess_vector(c, guess), X, q)
+    except ConvergenceError:
+        # a beam frame's guesses are its unloaded state, exact where its inputs are 0: where Newton
+        # cannot reach the loaded state from them at once, the load is stepped up from rest by
+        # continuation (the frame's own path, so also the equilibrium it reaches)
+        if getattr(model, "frame", None) is None or guess is not None or not np.any(q):
+            raise
+        rest = np.zeros_like(q)
+        U, res = _from_guess(model, _guess_vector(c, None), X, rest)
+        for k in np.flatnonzero(q != rest):
+            U, res, _ = _continue(model, X, rest, k, U, 0.0, q[k] / c.q_scale[k], res)
+            rest[k] = q[k]
     for k in np.flatnonzero(q != q_target):
         U, res, _ = _continue(model, X, q, k, U, q[k] / c.q_scale[k], at[c.input_names[k]], res)
         q[k] = q_target[k]
