@@ -158,3 +158,20 @@ def test_a_fine_mesh_the_direct_newton_misses_is_reached_by_stepping_the_load(pr
     forces = [mechtol.solve(mechtol.loads(text.replace("elements = 40", f"elements = {n}")), at={"d": 20.0})
               .outputs["tip.Ry"] for n in (40, 120, 160)]
     assert forces[1] == pytest.approx(forces[0], rel=1e-5) and forces[2] == pytest.approx(forces[1], rel=1e-5)
+
+
+def test_the_parallel_mechanism_as_a_frame_file_is_appendix_bs_model(problems):
+    # thesis Appendix B: problems/parallel_compliant_frame.toml against the frame built in Python
+    # (mechtol.reproduce.chapter5.appendix_b, results/table5.2): the same mesh, so the same force,
+    # coupler rotation and DLM sensitivities to round-off (1e-9)
+    import math
+
+    from mechtol.reproduce.chapter5 import LOADED, appendix_b
+
+    ours = mechtol.solve(mechtol.load(problems / "parallel_compliant_frame.toml"), at=LOADED)
+    theirs = mechtol.solve(appendix_b().model, at=LOADED)
+    assert ours.outputs["K1000.Rx"] == pytest.approx(theirs.outputs["Fx"], rel=1e-9)
+    assert ours.outputs["K1000.rz"] == pytest.approx(math.radians(theirs.outputs["theta3"]), rel=1e-9)
+    s_ours, s_theirs = mechtol.sensitivity(ours), mechtol.sensitivity(theirs)
+    for p in ("r1", "L2", "r3", "L4", "w2", "h2", "w4", "h4", "E"):
+        assert s_ours.of("K1000.Rx")[p] == pytest.approx(s_theirs.of("Fx")[p], rel=1e-7, abs=1e-9), p
