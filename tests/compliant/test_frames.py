@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -175,3 +176,34 @@ def test_the_parallel_mechanism_as_a_frame_file_is_appendix_bs_model(problems):
     s_ours, s_theirs = mechtol.sensitivity(ours), mechtol.sensitivity(theirs)
     for p in ("r1", "L2", "r3", "L4", "w2", "h2", "w4", "h4", "E"):
         assert s_ours.of("K1000.Rx")[p] == pytest.approx(s_theirs.of("Fx")[p], rel=1e-7, abs=1e-9), p
+
+
+def test_the_beam_frame_is_a_plane_stress_continuums_stiffness():
+    # issue 40: the fixed-guided beam (L/w = 100) as 2-D plane-stress linear elasticity by scikit-fem
+    # (biquadratic quads, 200 x 4; E = 169 GPa, nu = 0.22, silicon; both ends' edges held, the guided one
+    # moved across by d), its reaction against the frame's at d = 0.5 um. The beam theory leaves out
+    # shear (a deflection share ~3 (E/G) (w/L)^2 / 12 ~ 6e-4 here) and the root's Poisson constraint;
+    # found 3e-5 apart: within 0.5 %
+    skfem = pytest.importorskip("skfem")
+    from skfem.helpers import ddot, sym_grad, trace
+
+    nu = 0.22
+    lam, mu = E * nu / (1 - nu**2), E / (2 * (1 + nu))      # plane stress
+
+    @skfem.BilinearForm
+    def elastic(u, v, _):
+        return 2 * mu * ddot(sym_grad(u), sym_grad(v)) + lam * trace(sym_grad(u)) * trace(sym_grad(v))
+
+    mesh = skfem.MeshQuad.init_tensor(np.linspace(0, L, 201), np.linspace(-W / 2, W / 2, 5))
+    basis = skfem.Basis(mesh, skfem.ElementVector(skfem.ElementQuad2()))
+    K = elastic.assemble(basis)
+    left = basis.get_dofs(lambda x: np.isclose(x[0], 0.0))
+    right = basis.get_dofs(lambda x: np.isclose(x[0], L))
+    pushed = right.all("u^2")
+    x = np.zeros(K.shape[0])
+    x[pushed] = -0.5
+    x = skfem.solve(*skfem.condense(K, np.zeros(K.shape[0]), x=x, D=np.concatenate([left.all(), right.all()])))
+    continuum = float((K @ x)[pushed].sum()) * T                 # the reaction per thickness, times t
+    frame = mechtol.solve(mechtol.load(Path(__file__).parents[2] / "problems" / "fixed_guided.toml"),
+                          at={"d": 0.5}).outputs["tip.Ry"]
+    assert frame == pytest.approx(continuum, rel=5e-3)
