@@ -207,3 +207,15 @@ def test_the_beam_frame_is_a_plane_stress_continuums_stiffness():
     frame = mechtol.solve(mechtol.load(Path(__file__).parents[2] / "problems" / "fixed_guided.toml"),
                           at={"d": 0.5}).outputs["tip.Ry"]
     assert frame == pytest.approx(continuum, rel=5e-3)
+
+
+def test_the_lever_amplifier_gains_its_arms_ratio_less_its_flexures(problems):
+    # problems/lever_amplifier.toml: a rigid lever (constraints) on a flexure pivot, its arms 300 and 30 um:
+    # the gain dO/dd from the graph equals central differences of the solved output in d (h = 1e-4 um:
+    # truncation ~1e-9), and lies below the rigid lever's 10 by what the pivot and input flexures give
+    model = mechtol.load(problems / "lever_amplifier.toml")
+    out = mechtol.solve(model, at={"d": 1.0}).outputs
+    up, down = (mechtol.solve(model, at={"d": 1.0 + s}).outputs["lever_out.uy"] for s in (1e-4, -1e-4))
+    assert out["gain"] == pytest.approx((up - down) / 2e-4, rel=1e-6)
+    assert 9.5 < out["gain"] < 10.0
+    assert out["pivot.margin"] > 0 and out["input.margin"] > 0

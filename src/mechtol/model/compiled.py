@@ -269,6 +269,11 @@ class CompiledModel:
             if u_ref[k] == 0 and u.unit is not None and u.unit not in _ANGLE_UNITS:
                 same = [abs(p.mean) * unit_scale(p.unit) for p in params if p.unit == u.unit]
                 u_ref[k] = max(same, default=0.0)
+            if u_ref[k] == 0:
+                # a last resort, 1 of its own unit: a frame's rigid-body constraint force is 0 where nothing
+                # loads the body, and every term of its equations with it; a yardstick of 0 would make
+                # their round-off a residual of 1 (only equations whose terms all vanish feel the floor)
+                u_ref[k] = unit_scale(u.unit)
         # a force's: the largest declared load (N), at least 1 (unloaded and massless, every force vanishes)
         self.u_reference = np.concatenate([np.tile(np.where(angle, np.maximum(u_ref, 1.0), u_ref), 1 + self.rate_order),
                                            np.full(n_f, self.model.statics.reference if n_f else 1.0)])
