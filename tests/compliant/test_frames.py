@@ -219,3 +219,23 @@ def test_the_lever_amplifier_gains_its_arms_ratio_less_its_flexures(problems):
     assert out["gain"] == pytest.approx((up - down) / 2e-4, rel=1e-6)
     assert 9.5 < out["gain"] < 10.0
     assert out["pivot.margin"] > 0 and out["input.margin"] > 0
+
+
+def test_a_frame_with_a_process_offset_runs_through_every_command(problems, tmp_path):
+    # issue 40 Done means: a frame file with supports, loads, outputs and [process] through every command.
+    # An over-etch narrowing the width by 2 b: its first-order share of the force's variance is the DLM's
+    # (dF/dw * -2)^2 sigma^2 over the total, checked against the sensitivity to w
+    from mechtol.cli import main
+
+    text = (problems / "fixed_guided.toml").read_text().replace(
+        "[inputs]", '[process]\noveretch = { sigma = 0.005, unit = "um", applies = { w = -2 } }\n\n[inputs]')
+    path = tmp_path / "etched.toml"
+    path.write_text(text)
+    model = mechtol.load(path)
+    s = mechtol.sensitivity(mechtol.solve(model))
+    assert s.of("tip.Ry")["overetch"] == pytest.approx(-2 * s.of("tip.Ry")["w"], rel=1e-12)
+    out = str(tmp_path / "out")
+    for argv in (["solve", str(path)], ["sensitivity", str(path)], ["analyze", str(path), "--samples", "2000"],
+                 ["sweep", str(path), "--output", "tip.Ry", "--samples", "500", "--limit", "flexure.margin=20"],
+                 ["allocate", str(path)], ["report", str(path), "--format", "html", "--out", out, "--samples", "1000"]):
+        assert main([*argv, "--quiet"]) == 0, argv
