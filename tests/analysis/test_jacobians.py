@@ -26,7 +26,10 @@ def central_difference(model, sol, name):
             us.append(np.array(list(moved.unknowns.values())))
         return (ys[0] - ys[1]) / (2 * h), (us[0] - us[1]) / (2 * h)
 
-    h = 1e-5 * max(1.0, abs(nominal))
+    # a beam frame's reactions are small differences of large internal forces (its stiff members' EA):
+    # its solve's round-off, divided by a step of 1e-5, is ~1e-5 of them; 1e-3 steps keep the
+    # Richardson truncation at ~1e-12 and the round-off below 1e-7
+    h = (1e-3 if model.frame is not None else 1e-5) * max(1.0, abs(nominal))
     (y1, u1), (y2, u2) = difference(h), difference(h / 2)
     return (4 * y2 - y1) / 3, (4 * u2 - u1) / 3
 
@@ -39,9 +42,12 @@ def test_sensitivity_matches_central_differences(case):
     for j, name in enumerate(s.parameter_names):
         dy, du = central_difference(model, sol, name)
         # truncation error O(h^4): the clutch lies 0.034 mm from its assembly boundary, with
-        # h = 2.8e-4 mm that is (h/0.034)^4 ~ 5e-9; round-off ~ 1e-16 |y| / h ~ 1e-10: 1e-6 is wide
-        assert s.S[:, j] == pytest.approx(dy, rel=1e-6, abs=1e-6), name
-        assert s.dU_dX[:, j] == pytest.approx(du, rel=1e-6, abs=1e-6), name
+        # h = 2.8e-4 mm that is (h/0.034)^4 ~ 5e-9; round-off ~ 1e-16 |y| / h ~ 1e-10: 1e-6 is wide.
+        # A beam frame: its solve's round-off on a stiffness of condition ~1e12 leaves ~2e-6 even at its
+        # larger steps (the Appendix B frame's K1000.Rx to w2): 1e-5
+        rel = 1e-5 if model.frame is not None else 1e-6
+        assert s.S[:, j] == pytest.approx(dy, rel=rel, abs=1e-6), name
+        assert s.dU_dX[:, j] == pytest.approx(du, rel=rel, abs=1e-6), name
 
 
 def test_sensitivity_along_a_sweep_is_the_single_position_one(fig41):

@@ -386,7 +386,9 @@ class Frame:
                 if best is None:
                     best, at = sigma, where
                 else:
-                    at = casadi.if_else(sigma > best, where, at)
+                    # a later section takes the place only where it is clearly above (1e-9): at a tie (a
+                    # fixed-guided beam's root and tip) the first stays, whatever the round-off
+                    at = casadi.if_else(sigma > best * (1 + 1e-9), where, at)
                     best = casadi.fmax(sigma, best)
         return best, at
 
