@@ -161,3 +161,24 @@ def test_mutated_measurements(tmp_path_factory, capsys, kind, k, value):
     problem = folder / "measured.toml"
     problem.write_text((PROBLEMS / "fourbar_fig41_measured.toml").read_text())
     _solved(problem)
+
+
+# -- this round's tables too (issues 39, 40): loads and masses, and frames --------------------------------
+
+FORCES = {name: (PROBLEMS / name).read_text() for name in ("slider_crank_dynamics.toml", "fourbar_load.toml")}
+
+
+@SETTINGS
+@given(st.sampled_from(sorted(FORCES)), SECTION)
+def test_mutated_loads_and_masses(name, mutation):
+    tables = ("mass", "loads") if "[mass]" in FORCES[name] else ("loads",)
+    _check_problem(_section_mutation(FORCES[name], tables, *mutation))
+
+
+FRAMES = {name: (PROBLEMS / name).read_text() for name in ("fixed_guided.toml", "lever_amplifier.toml")}
+
+
+@SETTINGS
+@given(st.sampled_from(sorted(FRAMES)), SECTION)
+def test_mutated_frames(name, mutation):
+    _check_problem(_section_mutation(FRAMES[name], ("frame.nodes", "frame.beams", "frame.supports"), *mutation))
