@@ -525,6 +525,22 @@ def check_capability(kind, tmp):
     assert abs(m["cp"] - 1.25) <= 4 * 1.25 / math.sqrt(2 * (n - 1)) + 0.02, m
 
 
+def check_stability(kind, tmp):
+    from scipy import linalg
+
+    from mechtol.analysis.stability import _stiffness, stability
+
+    sol = solved(kind, tmp)
+    st = stability(sol)
+    # the second way: the inertia of the same stiffness by a symmetric indefinite LDL^T factorisation
+    # (scipy, Bunch-Kaufman), not an eigendecomposition; its rigid bodies' constraints taken out as there
+    K, m = _stiffness(sol)
+    _, d, _ = linalg.ldl(0.5 * (K + K.T))
+    eig = np.linalg.eigvalsh(d)
+    assert st.negative == max(int(np.sum(eig < -1e-12 * np.abs(eig).max())) - m, 0)
+    assert st.stable                                  # each frame kind is drawn at a stable state
+
+
 def check_dask(kind, tmp):
     sol = solved(kind, tmp)
     local = mechtol.monte_carlo(sol, samples=600, seed=9)

@@ -78,5 +78,5 @@ def test_a_flexure_and_a_rigid_shuttle_stay_stable(problems):
 
 
 def test_a_linkage_has_no_stiffness_to_count(fig41):
-    with pytest.raises(ArgumentError, match="not symmetric"):
+    with pytest.raises(ArgumentError, match="beam frame's tangent stiffness"):
         stability(mechtol.solve(fig41))

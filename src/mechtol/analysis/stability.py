@@ -117,7 +117,7 @@ def stability(solution: Solution) -> Stability:
     Raises
     ------
     ArgumentError
-        dh/dU is not symmetric (a linkage's loops, not an equilibrium): it has no stability to count.
+        The model is not a beam frame, or its dh/dU is not symmetric: it has no stiffness to count.
 
     Examples
     --------
@@ -125,6 +125,11 @@ def stability(solution: Solution) -> Stability:
     >>> stability(mechtol.solve(mechtol.load("problems/fixed_guided.toml"))).stable     # doctest: +SKIP
     True
     """
+    if solution.model.frame is None:
+        # a linkage's loops or a pseudo-rigid-body model mix closures, angles and forces: their dh/dU is no
+        # stiffness, and a symmetric one by chance (a drawing's zones) would be counted meaninglessly
+        raise ArgumentError("stability counts a beam frame's tangent stiffness ([frame] in a problem file): "
+                            f"{solution.model.name} has none")
     K, m = _stiffness(solution)
     if K.size == 0:
         raise ArgumentError("the model has no unknowns: there is no stiffness to count")

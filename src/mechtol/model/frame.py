@@ -125,6 +125,7 @@ class Frame:
         #: inputs and other tables are declared on it)
         self.model = model if model is not None else Model(name, length_unit=length_unit,
                                                           condition_limit=condition_limit)
+        self.model.frame = self         # what the analyses of frames look for (stability, the report's drawing)
         self.points: dict[str, tuple[str, str]] = {}
         self.lines: list[_Line] = []
         self.supports: dict[str, dict[int, str]] = {}

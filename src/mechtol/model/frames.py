@@ -241,7 +241,6 @@ def attach(model, frame: Mapping, outputs: Mapping | None = None) -> Frame:
     f.build()
     for name, e in (outputs or {}).items():
         _stiffness(model, name, e)
-    model.frame = f
     return f
 
 
