@@ -205,8 +205,9 @@ def cycle_forces(positions: Sweep) -> CycleForces:
     statics = _statics(model)
     c = model.compiled
     x = np.asarray(positions.values, dtype=float)
-    work = np.array([np.array(c.virtual_work(positions.X, positions.U[k], positions.q[k]), dtype=float).ravel()
-                     for k in range(len(x))])
+    n = len(x)                   # every position in one mapped call
+    work = np.array(c.virtual_work.map(n)(np.tile(positions.X[:, None], (1, n)), positions.U.T, positions.q.T),
+                    dtype=float).reshape(-1, n).T
     efforts = {}
     for k, (name, *_) in enumerate(statics.drivers):
         v = positions.output(f"effort_{name}")

@@ -158,11 +158,6 @@ class Statics:
             dx, dy = rotate(phi[link], x, y)
             return base[0] + dx, base[1] + dy
 
-        def where_of(spec):
-            if spec[0] == "joint":
-                return point(spec[1])
-            return None
-
         totals = {b.name: [casadi.SX(0), casadi.SX(0), casadi.SX(0)] for b in self.bodies}
         refs = {}
         for b in self.bodies:

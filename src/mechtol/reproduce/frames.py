@@ -55,14 +55,14 @@ def frames_study(samples: int = SAMPLES, seed: int = SEED) -> dict:
     sol = solve(model, at={"d": AT})
     s = sensitivity(sol)
     mc = monte_carlo(sol, samples=samples, seed=seed)
-    ref = elastica(AT)
+    p = {n: model.parameters[n].nominal for n in ("L", "w", "t", "E")}
+    ref = elastica(AT, **p)
     force, stress = -sol.outputs["tip.Ry"], sol.outputs["flexure.stress"]
-    p = {n: model.parameters[n].nominal for n in ("w", "t", "E")}
     laws = {"force": {"w": 3 * force / p["w"], "t": force / p["t"], "E": force / p["E"]},
             "stress": {"w": stress / p["w"], "t": 0.0, "E": stress / p["E"]}}
     out = {"problem": model.name, "at": AT, "samples": samples, "seed": seed,
            "elements": sum(ln.elements for ln in model.frame.lines),
-           "force": {"frame": force, "elastica": ref["force"], "linear": 12 * p["E"] * p["t"] * p["w"]**3 / 12 * AT / 500.0**3},
+           "force": {"frame": force, "elastica": ref["force"], "linear": 12 * p["E"] * p["t"] * p["w"]**3 / 12 * AT / p["L"]**3},
            "root_stress": {"frame": stress, "at": sol.outputs["flexure.stress_at"], "elastica": ref["root_stress"]},
            "stiffness": -sol.outputs["k"], "margin": sol.outputs["flexure.margin"], "quantities": {}}
     for key, name, sign in (("force", "tip.Ry", -1.0), ("stress", "flexure.stress", 1.0)):
@@ -88,7 +88,7 @@ def frames_study(samples: int = SAMPLES, seed: int = SEED) -> dict:
                        "mc_z": z.tolist()}
         out.setdefault("_checks", {})[name] = (check.values, check.normal_error, check.standard_error, check.samples)
     out["values"] = cycle.values.tolist()
-    out["elastica_curve"] = [elastica(v)["force"] if v > 0 else 0.0 for v in cycle.values]
+    out["elastica_curve"] = [elastica(v, **p)["force"] if v > 0 else 0.0 for v in cycle.values]
     out["bands"] = bands
     out["_shape"] = model.frame.nodes_xy(sol)
     return out
