@@ -322,6 +322,32 @@ class Feature:
     normal: str | float | None = None
 
 
+@dataclass(frozen=True)
+class PathSpec:
+    """What a path through a snap reports (a ``[path]`` table; :mod:`mechtol.analysis.path`).
+
+    Parameters
+    ----------
+    force : str
+        The output followed along the path (a beam frame's force on its actuator, in the direction
+        of the input: ``F = -S.Ry``).
+    input : str or None
+        The controlling input (default: the one with a sweep).
+    snap_lsl, snap_usl : float or None
+        The snap force's specification limits (the force's unit), for its yield.
+
+    Examples
+    --------
+    >>> PathSpec("F", None, 50.0, 75.0).force
+    'F'
+    """
+
+    force: str
+    input: str | None = None
+    snap_lsl: float | None = None
+    snap_usl: float | None = None
+
+
 #: what mechtol design can lower (see :class:`DesignSpec`)
 DESIGN_OBJECTIVES = ("max_normal_error", "mean_normal_error", "allocation_cost")
 

@@ -132,6 +132,8 @@ class Frame:
         self.loads: dict[str, dict[int, str]] = {}
         self._outputs: list[tuple[str, str, str, int, str | None]] = []
         self._stresses: list[tuple] = []
+        #: outputs that are another output of the frame times +-1: (name, of, sign, unit)
+        self._aliases: list[tuple[str, str, float, str | None]] = []
         self._built = False
 
     def __getstate__(self):
@@ -216,6 +218,22 @@ class Frame:
             raise ProblemError("a position is 'x' or 'y'")
         self._output("position", name, point, component, unit)
 
+    def names(self) -> list[str]:
+        """The names of the frame's outputs declared so far."""
+        out = [name for _, name, _, _, _ in self._outputs]
+        for beam, _, strength, _ in self._stresses:
+            out += [f"{beam}.stress", f"{beam}.stress_at"] + ([f"{beam}.margin"] if strength is not None else [])
+        return out + [name for name, *_ in self._aliases]
+
+    def alias(self, name: str, of: str, sign: float = 1.0, *, unit: str | None = None) -> None:
+        """Output ``name`` = ``sign`` x the frame's output ``of`` (a reaction reversed: the force an
+        actuator applies, ``F = -S.Ry``)."""
+        if of not in self.names():
+            raise ProblemError(f"'{of}' is not an output of the frame")
+        if name in self.names():
+            raise ProblemError(f"output '{name}' is declared twice")
+        self._aliases.append((name, of, float(sign), unit))
+
     # -- mesh and build ------------------------------------------------------------
 
     def _mesh(self):
@@ -263,6 +281,8 @@ class Frame:
             units[f"{beam}.stress_at"] = length_unit
             if strength is not None:
                 units[f"{beam}.margin"] = unit
+        for name, of, _, unit in self._aliases:
+            units[name] = unit if unit is not None else units[of]
         # a partial of the bound method, not a lambda: the model pickles (a Dask worker rebuilds its graph)
         self.model.extend(functools.partial(self._graph, nodes=nodes, elements=elements), outputs=units,
                           generated=True)
@@ -363,6 +383,8 @@ class Frame:
             outputs[f"{beam}.stress_at"] = at
             if strength is not None:
                 outputs[f"{beam}.margin"] = expr(strength) - stress
+        for name, of, sign, _ in self._aliases:
+            outputs[name] = sign * outputs[of]
         return equations, outputs
 
     def _stress(self, i, loads, expr):

@@ -65,6 +65,8 @@ A fixed-guided beam (the guided end held from turning and pushed down by d) agai
 
 from __future__ import annotations
 
+import re
+
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
@@ -238,10 +240,34 @@ def attach(model, frame: Mapping, outputs: Mapping | None = None) -> Frame:
                        unit=moment_unit if comp == "rz" else force)
     for name, strength in stresses:
         f.stress(name, unit=stress_unit, strength=strength, length_unit=length)
+    for name, e in (outputs or {}).items():
+        if "expr" in e:
+            _alias(f, name, e)
     f.build()
     for name, e in (outputs or {}).items():
-        _stiffness(model, name, e)
+        if "expr" not in e:
+            _stiffness(model, name, e)
     return f
+
+
+_ALIAS = re.compile(r"^\s*([+-]?)\s*([A-Za-z_]\w*\.\w+)\s*$")
+
+
+def _alias(f: Frame, name: str, e: Mapping) -> None:
+    """``NAME = { expr = "-S.Ry", unit = ... }``: one of the frame's outputs, or its negative (an output's
+    expression cannot name a frame's dotted outputs otherwise)."""
+    with located("outputs", name):
+        check_name(name)
+        extra = [k for k in e if k not in ("expr", "unit")]
+        if extra:
+            raise ProblemError(f"an output of a frame's output is {{ expr = \"-S.Ry\", unit }}, not {', '.join(extra)}")
+        m = _ALIAS.match(str(e["expr"]))
+        if m is None:
+            raise ProblemError(f"expr = {e['expr']!r}: an output naming the frame's outputs is one of them or its "
+                               "negative (\"S.Ry\", \"-S.Ry\"); arithmetic on them is not supported")
+        if m.group(2) not in f.names():
+            raise ProblemError(f"'{m.group(2)}' is not an output of the frame", hint=did_you_mean(m.group(2), f.names()))
+        f.alias(name, m.group(2), -1.0 if m.group(1) == "-" else 1.0, unit=e.get("unit"))
 
 
 def _stiffness(model, name: str, e: Mapping) -> None:

@@ -172,6 +172,8 @@ class Model:
         self.outputs: dict[str, Output] = {}
         #: what mechtol design optimises (a [design] table), or None
         self.design_spec = None
+        #: what a path through a snap reports (a [path] table, :class:`~mechtol.model.declarations.PathSpec`), or None
+        self.path_spec = None
         #: model constants whose value is in doubt: name -> (lo, hi) (mechtol.analysis.model_form)
         self.model_forms: dict[str, tuple[float, float]] = {}
         #: joints with play and geometric tolerance zones: named vector terms of loops and outputs

@@ -22,6 +22,7 @@ in full in ``docs/problem-format.md``; in short::
     [features]     P = { position = t | flatness = t | profile = t, distribution, normal = "angle" }
     [model_form]   gamma = [lo, hi]   an exact model constant's bounds, reported apart from the fab
     [design]       variables = { r1 = [lo, hi] }, objective, point, over, within, at, margin (mechtol design)
+    [path]         force = "F", input, snap_force = { lsl, usl }   the path through a snap (mechtol.analysis.path)
 
 Every error is a :class:`~mechtol.errors.ProblemError` naming the file, the
 table and the key, with a hint where one is obvious.
@@ -37,7 +38,7 @@ from pathlib import Path
 
 from ..errors import ProblemError, checked_number, did_you_mean, located
 from . import fits, frames, joints
-from .declarations import DesignSpec
+from .declarations import DesignSpec, PathSpec
 from .model import Model
 
 __all__ = ["load", "loads", "problem_text", "TABLES"]
@@ -60,6 +61,8 @@ TABLES = {
     "features": None,
     "model_form": None,
     "design": ("variables", "objective", "point", "over", "sigma_level", "within", "at", "margin"),
+    # the path through a snap of a beam frame (mechtol.analysis.path)
+    "path": ("force", "input", "snap_force"),
     # a compliant frame of beams (mechtol.model.frames): its own sub-tables, read there
     "frame": None,
 }
@@ -359,7 +362,7 @@ def _build(data: Mapping, source: str, default_name: str, base: Path, statics=No
 
     stiffness = {}
     for name, value in _table(data, "outputs").items():
-        if "frame" in data and isinstance(value, dict) and "stiffness" in value:
+        if "frame" in data and isinstance(value, dict) and ("stiffness" in value or "." in str(value.get("expr", ""))):
             stiffness[name] = value         # the frame's outputs are not declared yet: after it
             continue
         if not isinstance(value, dict):
@@ -409,7 +412,35 @@ def _build(data: Mapping, source: str, default_name: str, base: Path, statics=No
         spec = _design(_table(data, "design"))
         model.check_design(spec)
         model.design_spec = spec
+    if "path" in data:
+        model.path_spec = _path(model, _table(data, "path"))
     return model
+
+
+def _path(model, table: Mapping) -> PathSpec:
+    """A :class:`PathSpec` from a problem file's ``[path]`` table (checked against the model)."""
+    _check_keys(table, TABLES["path"], "path")
+    force = table.get("force")
+    if not isinstance(force, str):
+        raise ProblemError('path needs force = "OUTPUT" (the force followed along the path)', table="path", key="force")
+    if force not in model.outputs or model.outputs[force].is_vector:
+        raise ProblemError(f"'{force}' is not a scalar output of the problem", table="path", key="force",
+                           hint=did_you_mean(force, model.outputs))
+    if model.frame is None:
+        raise ProblemError("a path through a snap follows a beam frame's equilibrium ([frame]): this problem has none",
+                           table="path")
+    inp = table.get("input")
+    if inp is not None and inp not in model.inputs:
+        raise ProblemError(f"'{inp}' is not an input of the problem", table="path", key="input",
+                           hint=did_you_mean(str(inp), model.inputs))
+    limits = table.get("snap_force", {})
+    if not isinstance(limits, dict) or set(limits) - {"lsl", "usl"}:
+        raise ProblemError("snap_force is a table { lsl = ..., usl = ... } (the force's unit)", table="path",
+                           key="snap_force")
+    lsl, usl = (None if limits.get(k) is None else checked_number(limits[k], f"snap_force.{k}") for k in ("lsl", "usl"))
+    if lsl is not None and usl is not None and not lsl < usl:
+        raise ProblemError(f"snap_force: lsl {lsl:g} must be below usl {usl:g}", table="path", key="snap_force")
+    return PathSpec(force, inp, lsl, usl)
 
 
 def _measured(model, name, e, base: Path, columns: dict) -> tuple:
