@@ -541,6 +541,18 @@ def check_stability(kind, tmp):
     assert st.stable                                  # each frame kind is drawn at a stable state
 
 
+def check_path(kind, tmp):
+    model = model_of(kind, tmp)
+    output = KINDS[kind]["output"]
+    p = mechtol.snap_path(model, force=output)
+    pr = p.principal
+    assert pr.ended == "end" and (pr.negative == 0).all() and not p.bifurcations
+    # the second way: mechtol's own solve (natural continuation from the declared input) at the same inputs
+    for k in (len(pr.values) // 2, len(pr.values) - 1):
+        sol = mechtol.solve(model, at={p.input: float(pr.values[k])})
+        assert pr.force[k] == pytest.approx(sol.outputs[output], rel=1e-8, abs=1e-12)
+
+
 def check_dask(kind, tmp):
     sol = solved(kind, tmp)
     local = mechtol.monte_carlo(sol, samples=600, seed=9)

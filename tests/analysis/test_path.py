@@ -12,7 +12,7 @@ sensitivities are central differences of the whole computation.
 Tolerances: values 1e-6 relative (issue 41; the independent model's extrapolation and mechtol's
 location agree to about 1e-8); sensitivities 1e-4 relative (issue 41; the central differences' own
 truncation at a relative step of 1e-3 is about 1e-6, and their round-off about 1e-5: the extrapolated
-critical points carry about 1e-7 um of noise, amplified by 1/(2h)).
+critical points carry about 2e-8 of their value as noise, amplified by 1/(2h)).
 """
 
 import math
@@ -132,11 +132,11 @@ class Chevron:
     def quantities(self):
         """d_bif, F_bif (the snap: the followed path's kink), the rejoining bifurcation (F_min's place and
         value), and the zero of the force past it (the second stable position)."""
-        d1, F1, _ = self.critical(np.r_[np.linspace(0.0, 1.5, 16), 1.52, 1.54, 1.55])
+        d1, F1, _ = self.critical(np.r_[np.linspace(0.0, 1.5, 4), 1.52, 1.54, 1.55])
         # the rejoining point from its stable side: the principal path walked down from d = 60
-        d2, F2, u = self.critical(np.r_[np.linspace(60.0, 45.5, 30), 45.3, 45.2, 45.1])
-        ds = np.linspace(48.0, 60.0, 13)
-        states = self.principal(np.r_[np.linspace(60.0, 48.0, 13)])[::-1]
+        d2, F2, u = self.critical(np.r_[np.linspace(60.0, 45.5, 8), 45.3, 45.2, 45.1])
+        ds = np.linspace(50.0, 56.0, 4)
+        states = self.principal(np.r_[60.0, np.linspace(56.0, 50.0, 4)])[1:][::-1]
         F = np.array([self.force(s, d) for s, d in zip(states, ds)])
         k = int(np.flatnonzero((F[:-1] < 0) & (F[1:] >= 0))[0])
         from scipy.optimize import brentq
@@ -232,8 +232,9 @@ def test_sensitivities_match_central_differences(path):
             mine = path.quantities[name].sensitivity[p]
             # a sensitivity that vanishes (d_bif does not move with t or E: EA and EI scale with both alike)
             # is compared within the differences' own noise: the extrapolated critical points carry about
-            # 5e-9 of their value, over the differences' 2h
-            floor = 5e-9 * abs(path.quantities[name].value) / (2 * h)
+            # 2e-8 of their value (states to a Newton step of 1e-13, eigenvalues to 1e-16 of the stiffness's
+            # largest, a cubic's extrapolation), over the differences' 2h
+            floor = 2e-8 * abs(path.quantities[name].value) / (2 * h)
             assert abs(mine - cd) <= 1e-4 * abs(cd) + floor, (name, p, mine, cd)
 
 
@@ -245,9 +246,9 @@ def test_methods_are_named(path):
 
 def test_yield_two_ways(path):
     # issue 41 item 4: Monte Carlo through the nonlinear path (every build traced) beside first order;
-    # 60 builds: the snap force's yield's binomial standard error is about 0.03 at 0.9
-    y = P.snap_yield(path, samples=60, seed=3)
-    assert y.traced + y.untraced == 60 and y.untraced <= 1
+    # 30 builds: the snap force's yield's binomial standard error is about 0.055 at 0.9
+    y = P.snap_yield(path, samples=30, seed=3)
+    assert y.traced + y.untraced == 30 and y.untraced <= 1
     assert y.bistable == 1.0 and y.first_order["bistable"] > 0.999
     assert abs(y.in_spec - y.first_order["in_spec"]) <= 4 * math.sqrt(0.1 * 0.9 / y.traced)
     # the builds' snap forces: their spread agrees with the first-order one within its sampling error

@@ -64,14 +64,14 @@ from ..errors import ArgumentError, ConvergenceError, MechtolError
 from ..solver.assembly import Solution, solve
 from ..solver.newton import RTOL, checkpoint, linearize
 
-__all__ = ["DEFAULTS", "Branch", "Event", "PathQuantity", "SnapPath", "snap_path"]
+__all__ = ["DEFAULTS", "Branch", "Event", "PathQuantity", "SnapPath", "snap_path", "SnapYield", "snap_yield"]
 
 log = logging.getLogger(__name__)
 
 #: continuation options (fractions of the input's span where a length)
 DEFAULTS = {
     "step": 1 / 40,          # the first arclength step
-    "max_step": 1 / 25,      # the largest
+    "max_step": 1 / 50,      # the largest
     "min_step": 1e-7,        # below this the path ends (a singular point it cannot pass)
     "max_points": 3000,      # a branch's most points
     "locate": 1e-12,         # critical points located to this fraction of the span
@@ -738,7 +738,8 @@ def _principal_stretch(tr: _Tracer, principal: Branch, p: _Point, name: str):
     Us = [p.U] + [principal.U[k] for k in ks]
     events = [e for e in principal.events if p.lam < e.value < end]
     if lost is not None:
-        values, force, negative = np.r_[values, lost.value], np.r_[force, lost.force], np.r_[negative, lost.after]
+        # the event's own state is reached stable (it is critical: its count is the one before)
+        values, force, negative = np.r_[values, lost.value], np.r_[force, lost.force], np.r_[negative, lost.before]
         Us.append(lost.U)
         events.append(lost)
     return Branch(name, values, force, negative, np.array(Us), events, "critical" if lost else principal.ended), lost
@@ -1113,7 +1114,7 @@ def snap_yield(path: SnapPath, *, samples: int = 200, seed: int = 0, lsl: float 
     lsl, usl : float, optional
         The snap force's limits (declared unit); default the problem's [path] ``snap_force``.
     progress : callable, optional
-        Called with the number of builds done.
+        Called as ``progress(done, total, untraced)`` after each build.
 
     Returns
     -------
@@ -1160,7 +1161,7 @@ def snap_yield(path: SnapPath, *, samples: int = 200, seed: int = 0, lsl: float 
             for k in out:
                 out[k].append(r[k])
         if progress is not None:
-            progress(i + 1)
+            progress(i + 1, samples, untraced)
     traced = samples - untraced
     Fs, Fm, d2 = (np.array(out[k], dtype=float) for k in ("F_snap", "F_min", "d_stable2"))
     force = np.array(out["force"], dtype=float).reshape(traced, -1)

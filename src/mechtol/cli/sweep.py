@@ -13,8 +13,10 @@ from ..analysis.bands import check_band, error_band
 from ..analysis.cycle import cycle_reliability
 from ..analysis.forces import cycle_forces
 from ..analysis.lockup import lockup
+from ..analysis.path import snap_path, snap_yield
 from ..errors import ArgumentError
 from ..present.files import save_figure
+from ..present.paths import path_figure, path_record, path_text, yield_record
 from ..present.records import band_record, cycle_forces_record, cycle_record, lockup_record
 from ..present.sweeps import band_figure, band_text, cycle_figure, cycle_forces_text, cycle_text
 from ._common import (add_tolerance_argument, add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
@@ -34,7 +36,11 @@ def add_parser(sub):
                     "share of mechanisms whose NAME (a point's path-normal error, or a scalar output's "
                     "deviation) exceeds EPS anywhere in the cycle: by Monte Carlo through the nonlinear "
                     "equations (with --samples), to first order, by Rice's upcrossing rate and its bound, "
-                    "beside the worst single position's.")
+                    "beside the worst single position's. A problem with a [path] table (a bistable beam frame) "
+                    "is traced through its snap instead: the principal and followed paths with each state's "
+                    "stability, the bifurcations located, the snap force, the force that pulls it back and the "
+                    "second stable position with their sensitivities; with --samples, the share of builds still "
+                    "bistable and snapping within the spec, by Monte Carlo through the path and to first order.")
     add_problem_arguments(p)
     p.add_argument("--input", metavar="NAME", help="the input to sweep (default: the one with a sweep)")
     p.add_argument("--point", metavar="NAME",
@@ -62,6 +68,8 @@ def add_parser(sub):
 
 def run(args) -> int:
     model, at = load_problem(args)
+    if model.path_spec is not None:
+        return _path(args, model)
     if args.samples:
         connect(args)
     if not (args.sigma > 0 and math.isfinite(args.sigma)):
@@ -118,6 +126,28 @@ def run(args) -> int:
     if model.statics is not None:
         record["forces"] = cycle_forces_record(cycle_forces(band.sweep))
     return emit(args, model, record, _text)
+
+
+def _path(args, model) -> int:
+    """A problem with a [path] table: the principal and followed paths through its snap, their stability and
+    quantities, and with --samples the bistable share and the snap force's yield (mechtol.analysis.path)."""
+    for flag, value in (("--point", args.point), ("--output", args.output), ("--limit", args.limit or None)):
+        if value is not None:
+            raise ArgumentError(f"{flag}: a problem with a [path] table sweeps its path through the snap "
+                                f"({model.path_spec.force} along its input); {flag} does not apply")
+    p = snap_path(model, input=args.input)
+    y = None
+    if args.samples:
+        y = snap_yield(p, samples=args.samples, seed=args.seed,
+                       progress=progress_bar(args, "Monte Carlo through the path"))
+    if args.plot:
+        path = save_figure(path_figure(model, p, y), args.plot)
+        if not args.quiet:
+            print(f"wrote {path}", file=sys.stderr)
+    record = path_record(p)
+    if y is not None:
+        record["yield"] = yield_record(y)
+    return emit(args, model, record, path_text)
 
 
 def _text(model, record) -> str:

@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import ArgumentError, checkpoint
 from ..present.files import write_json
 from . import (chapter3, chapter4, chapter5, clearance, compliance, cycle, forces, frames, handout, measured,
-               motion, sensitivity, spatial, studies, synthesis)
+               motion, sensitivity, snap, spatial, studies, synthesis)
 from .environment import environment
 from .target import Target, load_problem, problem_file
 
@@ -32,7 +32,7 @@ logger = logging.getLogger(__name__)
 TARGETS: dict[str, Target] = {t.name: t for t in (*chapter3.TARGETS, *chapter4.TARGETS, *chapter5.TARGETS,
                                                     *studies.TARGETS, *clearance.TARGETS,
                                                     *spatial.TARGETS, *sensitivity.TARGETS,
-                                                    *compliance.TARGETS, *synthesis.TARGETS, *motion.TARGETS, *forces.TARGETS, *frames.TARGETS, *cycle.TARGETS,
+                                                    *compliance.TARGETS, *synthesis.TARGETS, *motion.TARGETS, *forces.TARGETS, *frames.TARGETS, *snap.TARGETS, *cycle.TARGETS,
                                                     *measured.TARGETS,
                                                     *handout.TARGETS)}
 
