@@ -168,7 +168,6 @@ def test_independent_model_matches_the_frame_residual(model):
     # the two implementations agree state by state before anything is compared along the path
     ch = Chevron()
     s = mechtol.solve(model, at={"d": 1.0})
-    g = P._Graph(model, "d", "F")
     u = ch.newton(np.zeros(3 * len(ch.free)), 1.0)
     assert abs(ch.force(u, 1.0) / s.outputs["F"] - 1) < 1e-9
 
@@ -207,11 +206,15 @@ def test_followed_branch_matches_independent_bowed_states(model, path):
     push = v[:, 0] + v[:, 1]
     tr = P._Tracer(P._Graph(model, "d", "F"), path.X, mechtol.solve(model, at={"d": 0.0}).q, 0.0, 80.0, P.DEFAULTS)
     bowed = path.followed[1]
+    ub = None
     for d in (5.0, 20.0, 40.0):
-        for a in (1.0, -1.0, 3.0, -3.0):
-            ub = ch.newton(u + a * push / np.abs(push).max(), d) if d == 5.0 else ch.newton(ub, d)
-            if ch.eigenvalues(ub, d)[0] > 0:
-                break
+        if ub is None:          # the first bowed state: pushed off the straight one until it is stable
+            for a in (1.0, -1.0, 3.0, -3.0):
+                ub = ch.newton(u + a * push / np.abs(push).max(), d)
+                if ch.eigenvalues(ub, d)[0] > 0:
+                    break
+        else:                   # the next ones continued from it
+            ub = ch.newton(ub, d)
         assert ch.eigenvalues(ub, d)[0] > 0
         U = tr.natural(P._interpolate(bowed, d), d)
         mine = tr.evaluate(U, d)[3] / tr.g.ys

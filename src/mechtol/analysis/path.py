@@ -61,8 +61,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..errors import ArgumentError, ConvergenceError, MechtolError
-from ..solver.assembly import Solution, solve
-from ..solver.newton import RTOL, checkpoint, linearize
+from ..solver.assembly import solve
+from ..solver.newton import RTOL, checkpoint
 
 __all__ = ["DEFAULTS", "Branch", "Event", "PathQuantity", "SnapPath", "snap_path", "SnapYield", "snap_yield"]
 
@@ -1256,7 +1256,6 @@ class _Plan:
             if i < len(events):
                 seq.append((*events[i], i, True))
         seq.sort(key=lambda r: r[0])
-        lams = np.array([r[0] for r in seq])
         Fs = np.array([r[1] for r in seq])
         snap = next((k for k in range(1, len(seq) - 1) if Fs[k] > Fs[k - 1] and Fs[k + 1] <= Fs[k]), None)
         if snap is None:
@@ -1287,7 +1286,7 @@ class _Plan:
             return F
         a, b = seq[k - 1], seq[k + 1]
         if a[4] or b[4]:
-            return F if sign * F >= sign * max(a[1], b[1]) * sign else F
+            return F            # beside a transition: no smooth extremum to locate between them
         sens = _Sensitivity(tr)
 
         def state(l):
