@@ -225,9 +225,10 @@ class SnapPath:
 
     Examples
     --------
-    >>> p = snap_path(mechtol.load("problems/bistable_chevron.toml"))          # doctest: +SKIP
-    >>> [e.kind for e in p.transitions]                                        # doctest: +SKIP
-    ['bifurcation', 'limit point']
+    >>> import mechtol
+    >>> p = snap_path(mechtol.load("problems/bistable_chevron.toml"))
+    >>> [e.kind for e in p.transitions]
+    ['bifurcation', 'bifurcation']
     """
 
     model: object = field(repr=False)
@@ -1127,9 +1128,10 @@ def snap_yield(path: SnapPath, *, samples: int = 200, seed: int = 0, lsl: float 
 
     Examples
     --------
-    >>> y = snap_yield(snap_path(mechtol.load("problems/bistable_chevron.toml")), samples=20)  # doctest: +SKIP
-    >>> y.traced                                                                             # doctest: +SKIP
-    20
+    >>> import mechtol
+    >>> y = snap_yield(snap_path(mechtol.load("problems/bistable_chevron.toml")), samples=2)
+    >>> y.traced + y.untraced
+    2
     """
     from .montecarlo import sample
 

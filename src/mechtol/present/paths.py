@@ -1,4 +1,12 @@
-"""A path through a snap (:mod:`mechtol.analysis.path`) as a record, as text and as a figure."""
+"""A path through a snap (:mod:`mechtol.analysis.path`) as a record, as text and as a figure.
+
+Examples
+--------
+The quantities a record carries, in the order the text prints them:
+
+>>> QUANTITIES[:3]
+('F_snap', 'd_snap', 'F_min')
+"""
 
 from __future__ import annotations
 

@@ -10,9 +10,9 @@ line, and the force returns to zero at the second stable position.
 
 Examples
 --------
->>> r = snap_study(samples=8)                   # doctest: +SKIP
->>> r["path"]["bistable"]                        # doctest: +SKIP
-True
+>>> r = snap_study(samples=2)
+>>> r["path"]["bistable"], r["yield"]["samples"]
+(True, 2)
 """
 
 from __future__ import annotations
