@@ -22,6 +22,7 @@ import pytest
 
 import mechtol
 from mechtol.analysis import path as P
+from mechtol.analysis.path_yield import snap_yield
 from mechtol.errors import ArgumentError, ProblemError
 
 PROBLEM = "problems/bistable_chevron.toml"
@@ -250,7 +251,7 @@ def test_methods_are_named(path):
 def test_yield_two_ways(path):
     # issue 41 item 4: Monte Carlo through the nonlinear path (every build traced) beside first order;
     # 30 builds: the snap force's yield's binomial standard error is about 0.055 at 0.9
-    y = P.snap_yield(path, samples=30, seed=3)
+    y = snap_yield(path, samples=30, seed=3)
     assert y.traced + y.untraced == 30 and y.untraced <= 1
     assert y.bistable == 1.0 and y.first_order["bistable"] > 0.999
     assert abs(y.in_spec - y.first_order["in_spec"]) <= 4 * math.sqrt(0.1 * 0.9 / y.traced)

@@ -13,7 +13,8 @@ from ..analysis.bands import check_band, error_band
 from ..analysis.cycle import cycle_reliability
 from ..analysis.forces import cycle_forces
 from ..analysis.lockup import lockup
-from ..analysis.path import snap_path, snap_yield
+from ..analysis.path import snap_path
+from ..analysis.path_yield import snap_yield
 from ..errors import ArgumentError
 from ..present.files import save_figure
 from ..present.paths import path_figure, path_record, path_text, yield_record

@@ -21,7 +21,8 @@ import math
 
 import numpy as np
 
-from ..analysis.path import snap_path, snap_yield
+from ..analysis.path import snap_path
+from ..analysis.path_yield import snap_yield
 from ..present.paths import path_figure, path_record, yield_record
 from .target import Target, load_problem
 
