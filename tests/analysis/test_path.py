@@ -73,10 +73,10 @@ class Chevron:
         c, s = dx / L, dy / L
         V = (M1 + M2) / L
         out = np.zeros(D.shape, dtype=D.dtype)
-        for j in range(len(a)):
-            fa = np.stack([-(N[..., j] * c[..., j] + V[..., j] * s[..., j]), -(N[..., j] * s[..., j] - V[..., j] * c[..., j]), M1[..., j]], -1)
-            out[..., a[j], :] += fa
-            out[..., b[j], :] += np.stack([-fa[..., 0], -fa[..., 1], M2[..., j]], -1)
+        fa = np.stack([-(N * c + V * s), -(N * s - V * c), M1], -1)       # (..., elements, 3) on each a end
+        fb = np.stack([-fa[..., 0], -fa[..., 1], M2], -1)
+        out[..., a, :] += fa             # no node is the a end of two elements, nor the b end: no clashes
+        out[..., b, :] += fb
         return out
 
     def residual(self, u, d):

@@ -4,10 +4,13 @@ from the path quantities' sensitivities.
 
 Examples
 --------
->>> import mechtol
->>> y = snap_yield(mechtol.snap_path(mechtol.load("problems/bistable_chevron.toml")), samples=2)
->>> y.traced + y.untraced
-2
+The first-order share of a quantity within limits, from its sensitivities and the parameters' covariance
+(a snap force of 59.4 uN moving 43 uN per um of w, sigma_w = 1/30 um, inside [56, 64] uN):
+
+>>> import numpy as np
+>>> q = PathQuantity("F_snap", 59.4, "uN", {"w": 43.0}, "envelope theorem", "bifurcation")
+>>> round(_normal_share(q, np.array([[1 / 900]]), ["w"], 56.0, 64.0), 4)
+0.9905
 """
 
 from __future__ import annotations
