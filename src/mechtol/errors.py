@@ -40,6 +40,7 @@ __all__ = [
     "OutputError",
     "ConvergenceError",
     "AssemblyError",
+    "UnstableError",
     "SingularError",
     "Stuck",
     "did_you_mean",
@@ -392,6 +393,38 @@ class AssemblyError(SolveError):
     def __init__(self, message, value=None):
         self.value = None if value is None else float(value)      # a plain number, as JSON and users take it
         super().__init__(message)
+
+
+class UnstableError(AssemblyError):
+    """A beam frame's equilibrium continued from rest is unstable where it was asked for.
+
+    :func:`mechtol.solve` continues a frame's equilibrium from rest and counts the negative
+    eigenvalues of its tangent stiffness on the way; where the state it reaches has any, no device
+    rests in it: a device driven there has buckled into another branch at a bifurcation, or snapped at
+    a limit point, before. The message says where the stability was lost; the path a device follows
+    is :meth:`mechtol.analysis.path.SnapPath.solution` (a problem with a ``[path]`` table: the CLI's
+    solve, analyze and sensitivity answer there).
+
+    Parameters
+    ----------
+    message : str
+        Where it was asked for, the negative count, and where the stability was lost.
+    negative : int
+        The number of negative eigenvalues of the tangent stiffness at the state reached.
+    lost : float, optional
+        The input value (declared unit) near which the stability was lost (None: not on this walk).
+
+    Examples
+    --------
+    >>> err = UnstableError("unstable at d = 30 um", negative=2, lost=1.56)
+    >>> isinstance(err, AssemblyError), err.negative, err.lost
+    (True, 2, 1.56)
+    """
+
+    def __init__(self, message, negative, lost=None):
+        self.negative = int(negative)
+        self.lost = None if lost is None else float(lost)
+        super().__init__(message, value=lost)
 
 
 class SingularError(SolveError):

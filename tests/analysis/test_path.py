@@ -15,6 +15,7 @@ truncation at a relative step of 1e-3 is about 1e-6, and their round-off about 1
 critical points carry about 2e-8 of their value as noise, amplified by 1/(2h)).
 """
 
+import json
 import math
 
 import numpy as np
@@ -23,7 +24,8 @@ import pytest
 import mechtol
 from mechtol.analysis import path as P
 from mechtol.analysis.path_yield import snap_yield
-from mechtol.errors import ArgumentError, ProblemError
+from mechtol.analysis.stability import stability
+from mechtol.errors import ArgumentError, ProblemError, UnstableError
 
 PROBLEM = "problems/bistable_chevron.toml"
 N_EL = 40
@@ -118,6 +120,43 @@ class Chevron:
             out.append(u)
         return out
 
+    def symmetric(self, ds):
+        """The principal states at ``ds`` another way: Newton restricted to states point-symmetric about each
+        beam's middle (node j of a beam and node n - j: D_j + D_(n-j) = D_A + D_B = (0, -d), equal rotations;
+        the bow that buckles the beams breaks that symmetry, so no step can leave the principal path)."""
+        n, free = self.S, self.free
+        slot = {g: i for i, g in enumerate(free)}
+        beams = [list(range(0, n + 1)), list(range(n, 2 * n + 1))]
+        cols = sum((n // 2 - 1) * 3 + 1 for _ in beams)
+        P = np.zeros((3 * len(free), cols))
+        c1 = np.zeros(3 * len(free))                   # the offset per unit d
+        col = 0
+        for g in beams:
+            for j in range(1, n // 2):
+                a, b = slot[g[j]], slot[g[n - j]]
+                for k in range(3):
+                    P[3 * a + k, col + k] = 1.0
+                    P[3 * b + k, col + k] = 1.0 if k == 2 else -1.0
+                c1[3 * b + 1] = -1.0
+                col += 3
+            m = slot[g[n // 2]]
+            P[3 * m + 2, col] = 1.0
+            c1[3 * m + 1] = -0.5
+            col += 1
+        z, out = np.zeros(cols), []
+        for d in ds:
+            for _ in range(60):
+                u = d * c1 + P @ z
+                r = self.residual(u, d)[0]
+                step = np.linalg.solve(P.T @ self.stiffness(u, d) @ P, -P.T @ r)
+                z = z + step
+                if np.abs(step).max() < 1e-13 * (1 + np.abs(z).max()):
+                    break
+            u = d * c1 + P @ z
+            assert np.abs(self.residual(u, d)[0]).max() < 1e-9 * self.EI / 1e6
+            out.append(u)
+        return out
+
     def critical(self, ds):
         """The input where the smallest eigenvalue reaches zero, from the four stable states at ``ds``
         (approaching it), by a cubic through (d, mu); with the force there and the state nearest."""
@@ -197,18 +236,15 @@ def test_path_quantities_match_the_independent_model(path, independent, name):
     assert path.bistable
 
 
-def test_followed_branch_matches_independent_bowed_states(model, path):
-    # the bowed branch between the kinks, state by state: the independent model's bowed state reached from
-    # its straight one pushed along its two critical modes (both beams)
-    ch = Chevron()
+def bowed_states(ch, ds):
+    """The independent model's bowed states at ``ds`` (rising): its straight state at 1.5 um pushed along its
+    two critical modes (both beams) until it is stable, then each continued from the last."""
     u = ch.principal(np.r_[np.linspace(0, 1.5, 16)])[-1]
     K = ch.stiffness(u, 1.5)
     w, v = np.linalg.eigh(0.5 * (K + K.T))
     push = v[:, 0] + v[:, 1]
-    tr = P._Tracer(P._Graph(model, "d", "F"), path.X, mechtol.solve(model, at={"d": 0.0}).q, 0.0, 80.0, P.DEFAULTS)
-    bowed = path.followed[1]
-    ub = None
-    for d in (5.0, 20.0, 40.0):
+    ub, out = None, []
+    for d in ds:
         if ub is None:          # the first bowed state: pushed off the straight one until it is stable
             for a in (1.0, -1.0, 3.0, -3.0):
                 ub = ch.newton(u + a * push / np.abs(push).max(), d)
@@ -217,9 +253,67 @@ def test_followed_branch_matches_independent_bowed_states(model, path):
         else:                   # the next ones continued from it
             ub = ch.newton(ub, d)
         assert ch.eigenvalues(ub, d)[0] > 0
+        out.append(ub)
+    return out
+
+
+def test_followed_branch_matches_independent_bowed_states(model, path):
+    # the bowed branch between the kinks, state by state
+    ch = Chevron()
+    tr = P._Tracer(P._Graph(model, "d", "F"), path.X, mechtol.solve(model, at={"d": 0.0}).q, 0.0, 80.0, P.DEFAULTS)
+    bowed = path.followed[1]
+    for d, ub in zip((5.0, 20.0, 40.0), bowed_states(ch, (5.0, 20.0, 40.0))):
         U = tr.natural(P._interpolate(bowed, d), d)
         mine = tr.evaluate(U, d)[3] / tr.g.ys
         assert mine == pytest.approx(ch.force(ub, d), rel=1e-6)
+
+
+def test_solve_stays_on_the_principal_path_and_refuses_its_unstable_states(model, independent):
+    # one assembly everywhere: a frame's equilibrium is continued from rest with its stability counted on
+    # the way (no step across a change of it longer than CRITICAL_STEP of the walk). mechtol's sweep (the
+    # solver's walk, grid steps of 5 to 10 um) against the independent model's principal path (steps of
+    # 0.25 um): Newton from rest straight to d = 30 um, or a long step past the bifurcation, lands on other
+    # equilibria (6 negative eigenvalues at 30 um; the independent model's own unrestricted Newton in steps
+    # of 0.25 um falls onto the bowed branch); values 1e-6 relative (issue 41's)
+    ch = Chevron()
+    ds = np.linspace(0.0, 30.0, 31)
+    states = ch.symmetric(ds)
+    grid = [0.0, 5.0, 10.0, 20.0, 30.0]
+    sw = mechtol.sweep(model, "d", grid)
+    for d, F in zip(grid, sw.output("F")):
+        k = int(np.argmin(np.abs(ds - d)))
+        assert F == pytest.approx(ch.force(states[k], d), rel=1e-6, abs=1e-9)
+    assert (np.linalg.eigvalsh(0.5 * (ch.stiffness(states[-1], 30.0) + ch.stiffness(states[-1], 30.0).T)) < 0).sum() == 2
+    # solve answers on no unstable state: it says where the device left the path (within one critical step
+    # of the walk, 30/1024 um, of the independent model's bifurcation)
+    with pytest.raises(UnstableError, match=r"unstable \(2 negative eigenvalues") as err:
+        mechtol.solve(model, at={"d": 30.0})
+    assert err.value.negative == 2
+    assert err.value.lost == pytest.approx(independent["d_bif"], abs=30.0 / 1024)
+    assert mechtol.solve(model, at={"d": 1.5}).outputs["F"] == pytest.approx(
+        ch.force(ch.principal(np.linspace(0.0, 1.5, 7))[-1], 1.5), rel=1e-6)
+
+
+def test_solution_on_the_followed_path(path):
+    # the state a device rests in at d: on the followed path (the bowed branch at 30 um), against the
+    # independent model's bowed state there; stable; outside the path refused
+    ch = Chevron()
+    ub = bowed_states(ch, (5.0, 20.0, 30.0))[-1]
+    sol = path.solution(30.0)
+    assert sol.outputs["F"] == pytest.approx(ch.force(ub, 30.0), rel=1e-6)
+    assert stability(sol).negative == 0
+    assert path.solution(45.0).outputs["F"] == pytest.approx(path.quantities["F_min"].value, abs=1e-2)  # 8e-4 um past it
+    with pytest.raises(ArgumentError, match="no stable stretch"):
+        path.solution(100.0)
+
+
+def test_cli_answers_a_path_problem_on_the_followed_path(capsys, caplog, path):
+    # mechtol solve --at d=30 on the chevron: the device's state, said in a warning (stderr), not the unstable one
+    from mechtol.cli import main
+    assert main(["solve", PROBLEM, "--at", "d=30", "--json"]) == 0
+    out, _ = capsys.readouterr()
+    assert json.loads(out)["outputs"]["F"] == pytest.approx(path.solution(30.0).outputs["F"], rel=1e-9)
+    assert "answering on the followed path" in caplog.text
 
 
 def test_sensitivities_match_central_differences(path):

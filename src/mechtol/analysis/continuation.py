@@ -27,7 +27,7 @@ from scipy.optimize import brentq
 
 from ..errors import ArgumentError, ConvergenceError
 from ..solver.newton import RTOL, checkpoint
-from .stability import ZERO
+from ..solver.inertia import ZERO, constraints
 
 __all__ = ["DEFAULTS", "Event", "Branch"]
 
@@ -141,9 +141,8 @@ class _Graph:
         self.us = c.u_scale[:n]
         self.qs = float(c.q_scale[self.k])
         self.ys = float(c.y_scale[self.j])
-        frame = model.frame
         #: rigid bodies' constraint multipliers: their count is subtracted from the negative count
-        self.m = sum(3 for ln in frame.lines if ln.rigid)
+        self.m = constraints(model.frame)
         self.f = c.memo(("path", input, force), lambda: _functions(c, n, self.k, self.j))
 
     def full(self, U):

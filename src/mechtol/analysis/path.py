@@ -60,6 +60,7 @@ from scipy.optimize import brentq
 
 from ..errors import ArgumentError, ConvergenceError
 from ..solver.assembly import solve
+from .stability import stability
 from .continuation import DEFAULTS, Branch, Event, _critical, _Graph, _interpolate, _principal_stretch, _projected, _Tracer
 
 __all__ = ["DEFAULTS", "Branch", "Event", "PathQuantity", "SnapPath", "snap_path"]
@@ -122,6 +123,9 @@ class SnapPath:
         name -> :class:`PathQuantity` (those that exist on this path).
     bistable : bool
         The followed force goes below zero and returns to zero on a stable stretch.
+    start : Solution, optional
+        The state the paths start from (its inputs are the other inputs' values); :meth:`solution`
+        needs it.
 
     Examples
     --------
@@ -140,11 +144,81 @@ class SnapPath:
     transitions: list
     quantities: dict
     bistable: bool
+    start: object = field(default=None, repr=False)
 
     @property
     def bifurcations(self) -> list:
         """The principal path's bifurcations."""
         return [e for e in self.principal.events if e.kind == "bifurcation"]
+
+    def solution(self, value: float):
+        """The state a device driven from the path's start to ``value`` rests in: on the followed path.
+
+        Newton from the followed path's states at ``value`` (interpolated between the two traced states
+        around it, on a stable stretch), checked stable and on that stretch.
+
+        Parameters
+        ----------
+        value : float
+            The path's input (declared unit), within its span.
+
+        Returns
+        -------
+        solution : Solution
+            At the path's parameters and its other inputs, as :func:`mechtol.solve` returns one.
+
+        Raises
+        ------
+        ArgumentError
+            ``value`` is outside the followed path, or on none of its stable stretches (within a snap).
+        ConvergenceError
+            Newton does not reach a stable state on the followed path there.
+
+        Examples
+        --------
+        >>> import mechtol
+        >>> p = snap_path(mechtol.load("problems/bistable_chevron.toml"))   # doctest: +SKIP
+        >>> round(p.solution(30.0).outputs["F"], 4)                           # doctest: +SKIP
+        8.7386
+        """
+        value = float(value)
+        if self.start is None:
+            raise ArgumentError("this path was built without its start state (SnapPath from snap_path has one)")
+        for b, nxt in zip(self.followed, self.followed[1:] + [None]):
+            v, ok = b.values, b.stable
+            for i in range(len(v) - 1):
+                if ok[i] and ok[i + 1] and min(v[i], v[i + 1]) <= value <= max(v[i], v[i + 1]):
+                    t = (value - v[i]) / (v[i + 1] - v[i]) if v[i + 1] != v[i] else 0.0
+                    near = (b.U[i + 1], b.U[i]) if t > 0.5 else (b.U[i], b.U[i + 1])
+                    return self._newton(value, (b.U[i] + t * (b.U[i + 1] - b.U[i]), *near), b.U[i + 1] - b.U[i])
+            # just past a switch, before the next stretch's first traced state: from that state
+            if nxt is not None and nxt.stable[0] and min(v[-1], nxt.values[0]) <= value <= max(v[-1], nxt.values[0]):
+                t = (value - v[-1]) / (nxt.values[0] - v[-1]) if nxt.values[0] != v[-1] else 1.0
+                return self._newton(value, (b.U[-1] + t * (nxt.U[0] - b.U[-1]), nxt.U[0]), nxt.U[0] - b.U[-1])
+        d, _, s = self.followed_curve()
+        raise ArgumentError(f"{self.input} = {value:g} is on no stable stretch of the followed path (it runs from "
+                            f"{d.min():g} to {d.max():g} {self.model.inputs[self.input].unit or ''}, stable on "
+                            f"{int(s.sum())} of its {s.size} states): within a snap no device rests")
+
+    def _newton(self, value, guesses, stride):
+        """Newton at ``value`` from each of ``guesses`` in turn (the interpolation first, then the traced
+        states around it: near a critical point Newton's basin is small); the first stable state within
+        half a stride of the first guess is the answer."""
+        c, n = self.model.compiled, len(guesses[0])
+        declared = {p: float(x) for p, x in zip(c.parameter_names, self.X / c.x_scale) if p in self.model.parameters}
+        at = {**self.start.at, self.input: value}
+        why = "no guess converged"
+        for U0 in guesses:
+            try:
+                sol = solve(self.model, at, parameters=declared,
+                            guess=np.concatenate([U0, np.zeros(c.U.shape[0] - n)]) / c.u_scale)
+            except ConvergenceError as err:
+                why = str(err)
+                continue
+            if stability(sol).negative == 0 and np.abs(sol.U[:n] - guesses[0]).max() <= 0.5 * max(np.abs(stride).max(), 1e-12):
+                return sol
+            why = "Newton reached a state off the followed path (unstable, or on another branch)"
+        raise ConvergenceError(f"no state on the followed path found at {self.input} = {value:g}: {why}")
 
     def followed_curve(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(input, force, stable) along the followed path, its stretches joined (declared units)."""
@@ -279,8 +353,7 @@ def snap_path(model, *, input: str | None = None, force: str | None = None, para
     c = model.compiled
     if force not in c.output_names:
         raise ArgumentError(f"'{force}' is not an output of {model.name}")
-    input = input or (spec.input if spec is not None else None) or next(
-        (i.name for i in model.inputs.values() if i.sweep), None)
+    input = path_input(model, input)
     if input is None or input not in model.inputs or not model.inputs[input].sweep:
         raise ArgumentError("the path's input needs a sweep = [start, stop, count] (its span)")
     lo, hi = (float(v) for v in model.inputs[input].sweep[:2])
@@ -319,7 +392,14 @@ def snap_path(model, *, input: str | None = None, force: str | None = None, para
         p = nxt
     quantities = _quantities(tr, followed, transitions, principal, model, input, force)
     bistable = "F_min" in quantities and quantities["F_min"].value < 0 and "d_stable2" in quantities
-    return SnapPath(model, input, force, X, principal, followed, transitions, quantities, bistable)
+    return SnapPath(model, input, force, X, principal, followed, transitions, quantities, bistable, start)
+
+
+def path_input(model, input: str | None = None) -> str | None:
+    """The input a path is traced along: ``input``, else the ``[path]`` table's, else the first swept input."""
+    spec = model.path_spec
+    return input or (spec.input if spec is not None else None) or next(
+        (i.name for i in model.inputs.values() if i.sweep), None)
 
 
 def _declared(tr: _Tracer, name, value_int_scale, sens, unit, method, where, value):

@@ -49,12 +49,9 @@ import numpy as np
 
 from ..errors import ArgumentError, MechtolError
 from ..solver.assembly import Solution, Sweep, solve
-from ..solver.newton import linearize
+from ..solver.inertia import ZERO, count, stiffness
 
 __all__ = ["Stability", "stability", "StabilityChange", "stability_changes", "ZERO"]
-
-#: an eigenvalue within this fraction of the largest |eigenvalue| counts as zero (neither sign)
-ZERO = 1e-12
 
 
 @dataclass(frozen=True)
@@ -90,16 +87,8 @@ class Stability:
 
 
 def _stiffness(solution: Solution):
-    """K on the positions' unknowns (rates and forces left out), scaled to declared units, and the
-    number of constraint multipliers among them."""
-    c = solution.compiled
-    n = c.n_positions
-    B = linearize(c, solution.X, solution.U, solution.q).B[:n, :n]
-    frame = solution.model.frame
-    m = 0 if frame is None else sum(3 for ln in frame.lines if ln.rigid)
-    # internal units -> declared ones (a congruence: the inertia does not change)
-    s = c.u_scale[:n]
-    return B * s[None, :], m
+    """K on the positions' unknowns, declared units, and the number of constraint multipliers."""
+    return stiffness(solution.compiled, solution.model.frame, solution.X, solution.U, solution.q)
 
 
 def stability(solution: Solution) -> Stability:
@@ -137,11 +126,7 @@ def stability(solution: Solution) -> Stability:
     if asym > 1e-6:
         raise ArgumentError(f"dh/dU is not symmetric (by {asym:.1e} of its largest entry): its equations are not an "
                             "equilibrium of conservative forces (a beam frame's are), so they have no stability to count")
-    w, v = np.linalg.eigh(0.5 * (K + K.T))
-    tol = ZERO * np.abs(w).max()
-    negative = int(np.sum(w < -tol)) - m
-    mode = v[:, 0] / np.abs(v[:, 0]).max()
-    return Stability(max(negative, 0), int(np.sum(np.abs(w) <= tol)), float(w[0]), mode)
+    return Stability(*count(K, m))
 
 
 @dataclass(frozen=True)

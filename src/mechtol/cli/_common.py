@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 import time
 
 from ..analysis.montecarlo import BLOCK, monte_carlo
-from ..errors import ArgumentError, ProblemError, ResourceError
+from ..errors import ArgumentError, ProblemError, ResourceError, UnstableError
 from ..model.problem import load
 from ..present.records import fits_record
 from ..present.render import fits_text
+from ..solver.assembly import solve
 from ..solver.sampling import DESIGNS
+
+_LOG = logging.getLogger("mechtol.cli")
 
 AT_HELP = ("set an input, in its declared unit (repeatable): --at theta6=120 means 120 degrees "
            "if theta6 is declared with unit = \"deg\"")
@@ -117,6 +121,29 @@ def load_problem(args, *, outputs: bool = True, compile: bool = True):
         err.message = f"--at: {err.message}"
         raise err.locate(source=model.source)
     return model, at
+
+
+def position(model, at):
+    """(solution, followed): the position a command answers at, :func:`mechtol.solve`'s (the drawing's
+    branch continued to ``at``), and whether it is instead a [path]'s followed state (below).
+
+    A beam frame with a ``[path]`` table whose equilibrium continued from rest is unstable at ``at``
+    (the device has buckled or snapped before it) is answered where the device rests: on the followed
+    path (:meth:`mechtol.analysis.path.SnapPath.solution`), said on stderr. Other inputs than the
+    path's at their declared values only (the path is traced there).
+    """
+    try:
+        return solve(model, at), False
+    except UnstableError as err:
+        from ..analysis.path import path_input, snap_path    # the path tracer only where it is needed
+        name = path_input(model) if model.path_spec is not None else None
+        if name is None or any(k != name and v != model.inputs[k].value for k, v in at.items()):
+            raise
+        value = at.get(name, model.inputs[name].value)
+        _LOG.warning("%s = %g: the equilibrium continued from rest is unstable there (%d negative eigenvalues: "
+                     "the device has left it%s); answering on the followed path of [path], where the device rests",
+                     name, value, err.negative, "" if err.lost is None else f" near {err.lost:.4g}")
+        return snap_path(model).solution(value), True
 
 
 def print_json(data) -> None:

@@ -5,8 +5,7 @@ from __future__ import annotations
 from ..analysis.comparison import EXTRA_METHODS, METHODS, compare
 from ..present.records import comparison_record
 from ..present.render import comparison_text
-from ..solver.assembly import solve
-from ._common import (add_tolerance_argument, add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem,
+from ._common import (add_tolerance_argument, add_backend_arguments, add_problem_arguments, budget, connect, emit, load_problem, position,
                       positive_int, progress_bar, seed)
 
 
@@ -37,10 +36,12 @@ def add_parser(sub):
 def run(args) -> int:
     model, at = load_problem(args)
     connect(args)
-    budget(args, solve(model, at), args.samples)
+    sol, followed = position(model, at)
+    budget(args, sol, args.samples)
     methods = (METHODS + (("sobol",) if args.sobol else ())) if args.method == "all" else ("dlm", "rss", args.method)
-    # compare(model, at): the nominal solve is timed with the DLM, as the timings always were
-    result = compare(model, at, methods=methods, samples=args.samples, seed=args.seed,
+    # compare(model, at): the nominal solve is timed with the DLM, as the timings always were; a frame's
+    # state off the drawing's continued path (a [path] problem past its snap) is given as the solution
+    result = compare(sol if followed else model, None if followed else at, methods=methods, samples=args.samples, seed=args.seed,
                      mc_options={"backend": args.backend, "scheduler": args.scheduler,
                                  "progress": progress_bar(args), "sampling": args.sampling},
                      sobol_options={"samples": args.sobol_samples, "seed": args.seed})

@@ -5,8 +5,7 @@ from __future__ import annotations
 from ..analysis.dlm import sensitivity
 from ..present.records import sensitivity_record, solution_record
 from ..present.render import sensitivity_text
-from ..solver.assembly import solve
-from ._common import add_problem_arguments, emit, load_problem
+from ._common import add_problem_arguments, emit, load_problem, position
 
 
 def add_parser(sub):
@@ -22,7 +21,7 @@ def add_parser(sub):
 
 def run(args) -> int:
     model, at = load_problem(args)
-    sol = solve(model, at)
+    sol, _ = position(model, at)
     sens = sensitivity(sol)
     record = {**solution_record(sol), **sensitivity_record(sens, model.offset_of)}
     return emit(args, model, record, sensitivity_text)

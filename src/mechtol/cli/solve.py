@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from ..present.records import solution_record
 from ..present.render import solution_text
-from ..solver.assembly import solve
-from ._common import add_problem_arguments, emit, load_problem
+from ._common import add_problem_arguments, emit, load_problem, position
 
 
 def add_parser(sub):
@@ -18,6 +17,6 @@ def add_parser(sub):
 
 def run(args) -> int:
     model, at = load_problem(args, outputs=False)
-    sol = solve(model, at)
+    sol, _ = position(model, at)
     record = solution_record(sol)
     return emit(args, model, record, solution_text)

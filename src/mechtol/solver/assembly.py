@@ -37,10 +37,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import (ArgumentError, AssemblyError, ConvergenceError, ProblemError, ResourceError, SingularError, Stuck,
-                     interrupted, non_finite)
+                     UnstableError, interrupted, non_finite)
 from ..model.compiled import CompiledModel
 from ..model.model import Model
 from ..tables import html_table
+from .inertia import Counter
 from .newton import (condition, condition_limit, involved_unknowns, linearize, newton, null_unknowns,
                      walk)
 
@@ -220,26 +221,61 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
     c = model.compiled
     X = c.parameter_vector(parameters)
     q_target = c.input_vector(at)
-    q = q_target.copy() if guess is not None else c.input_values.copy()
-    try:
+    frame = getattr(model, "frame", None)
+    counters = []
+    if frame is not None and guess is None:
+        # a beam frame's guesses are its unloaded state, exact where its inputs are 0; its position is
+        # the equilibrium path continued from rest, input by input, its stability counted at each step.
+        # Newton from rest straight to a loaded state may land on any equilibrium there (the
+        # chevron's at d = 30 um: 6 negative eigenvalues, on no path a device goes through)
+        q = np.zeros_like(q_target)
+        U, res = _from_guess(model, _guess_vector(c, None), X, q)
+    else:
+        q = q_target.copy() if guess is not None else c.input_values.copy()
         U, res = _from_guess(model, _guess_vector(c, guess), X, q)
-    except ConvergenceError:
-        # a beam frame's guesses are its unloaded state, exact where its inputs are 0: where Newton
-        # cannot reach the loaded state from them at once, the load is stepped up from rest by
-        # continuation (the frame's own path, so also the equilibrium it reaches)
-        if getattr(model, "frame", None) is None or guess is not None or not np.any(q):
-            raise
-        rest = np.zeros_like(q)
-        U, res = _from_guess(model, _guess_vector(c, None), X, rest)
-        for k in np.flatnonzero(q != rest):
-            U, res, _ = _continue(model, X, rest, k, U, 0.0, q[k] / c.q_scale[k], res)
-            rest[k] = q[k]
     for k in np.flatnonzero(q != q_target):
-        U, res, _ = _continue(model, X, q, k, U, q[k] / c.q_scale[k], at[c.input_names[k]], res)
+        v_from = q[k] / c.q_scale[k]
+        v_to = at[c.input_names[k]] if at and c.input_names[k] in at else q_target[k] / c.q_scale[k]
+        counter = Counter(c, frame) if frame is not None and guess is None else None
+        U, res, _ = _continue(model, X, q, k, U, v_from, v_to, res, inertia=counter)
+        if counter is not None:
+            counters.append((k, v_from, v_to, counter))
         q[k] = q_target[k]
+    if counters:
+        _stable(model, counters, q)
     y = np.array(c.output(X, U, q), dtype=float).ravel()
     non_finite(c.output_names, y / c.y_scale, "output", c.format_at(q))
     return Solution(model, X, U, q, y, res, _declared_inputs(c, at))
+
+
+def _stable(model: Model, counters, q) -> None:
+    """Refuse a frame's state continued from rest that is unstable: no device rests there.
+
+    ``counters``: (input index, from, to, Counter) of each input walked, in order.
+    """
+    c = model.compiled
+    k, _, _, last = counters[-1]
+    if not last.negative:
+        return
+    lost, where = None, ""
+    for k, v_from, v_to, counter in counters:
+        for s_before, s_after, before, after in counter.changes:
+            if before == 0 and after > 0:
+                a, b = (v_from + s_ * (v_to - v_from) for s_ in (s_before, s_after))
+                unit = model.inputs[c.input_names[k]].unit
+                lost = 0.5 * (a + b)
+                where = f" between {c.input_names[k]} = {a:.4g} and {b:.4g}" + (f" {unit}" if unit else "")
+                break
+        if lost is not None:
+            break
+    negative = last.negative
+    raise UnstableError(
+        f"the frame's equilibrium continued from rest to {c.format_at(q)} is unstable ({negative} negative "
+        f"eigenvalue{'s' if negative > 1 else ''} of its tangent stiffness): a device driven there has left this "
+        f"path where it lost its stability{where} (buckled into another branch at a bifurcation, or snapped at a "
+        "limit point), and mechtol does not answer on a state no device rests in. The path a device follows: "
+        "mechtol.snap_path(model).solution(value), or `mechtol sweep` on a problem with a [path] table; "
+        "mechtol.sweep traces the unstable path itself", negative, lost)
 
 
 #: a scaled residual Newton cannot bring below this is a gap, not slow convergence
@@ -492,7 +528,10 @@ def sweep(model: Model, input: str | None = None, values: Sequence[float] | None
             U_prev, v_prev, r_prev, lin = U[first], grid[first], residuals[first], lins[first]
         for k in direction:
             # lin: the linearization at the position walked from (Q[k] there, as _continue builds it)
-            U_prev, r_prev, lin = _continue(model, X, q0, k_in, U_prev, v_prev, grid[k], r_prev, lin)
+            # a frame's stability counted on the way: no step across a change of it longer than
+            # CRITICAL_STEP, so that the sweep stays on its path through a bifurcation
+            counter = Counter(c, model.frame) if getattr(model, "frame", None) is not None else None
+            U_prev, r_prev, lin = _continue(model, X, q0, k_in, U_prev, v_prev, grid[k], r_prev, lin, counter)
             v_prev, q, lins[k] = grid[k], Q[k], lin
             U[k], y[k], residuals[k] = U_prev, lin.y.ravel(), r_prev
             non_finite(c.output_names, y[k] / c.y_scale, "output", c.format_at(q))
@@ -524,16 +563,16 @@ def _fits(c: CompiledModel, n: int) -> None:
                             f"(at most about {int(MEMORY_FRACTION * have / per_position):,})")
 
 
-def _continue(model: Model, X, q0, k_in, U, v_from, v_to, res, lin=None):
+def _continue(model: Model, X, q0, k_in, U, v_from, v_to, res, lin=None, inertia=None):
     """Walk input k_in from v_from to v_to (declared units), the rest of q0 held.
 
-    Returns (U, residual, linearization) at v_to.
+    Returns (U, residual, linearization) at v_to. ``inertia``: a frame's Counter (see ``walk``).
     """
     c = model.compiled
     qa, qb = q0.copy(), q0.copy()
     qa[k_in], qb[k_in] = v_from * c.q_scale[k_in], v_to * c.q_scale[k_in]
     try:
-        return walk(c, X, qa, X, qb, U, res, lin)
+        return walk(c, X, qa, X, qb, U, res, lin, inertia)
     except Stuck as stuck:
         v = v_from + stuck.fraction * (v_to - v_from)
         name = c.input_names[k_in]

@@ -54,6 +54,9 @@ COND_WARN = 1e4
 REFINE_STEPS = 8
 #: continuation: the smallest step, as a fraction of the path, before a walk gives up
 MIN_STEP = 2.0**-20
+#: continuation of a beam frame: a step across which its stability changes is at most this long (a
+#: fraction of the walk)
+CRITICAL_STEP = 2.0**-10
 #: continuation: at most this many steps per walk (a walk creeping towards a limit stops)
 MAX_STEPS = 400
 #: continuation: a step moves no unknown further than this by its prediction: radians for an angle,
@@ -266,7 +269,7 @@ def _motion(tangent: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(tangent[counted]) / ref[counted]))
 
 
-def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
+def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None, inertia=None):
     """Continuation along the straight line (X, q) = (Xa, qa) + s ((Xb, qb) - (Xa, qa)), s: 0 -> 1.
 
     Starts from the assembled U at s = 0 (scaled residual ``res``; ``lin`` its
@@ -282,7 +285,12 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
       step, is then a test against a small step, never against the whole interval;
     - every closure keeps its assembly sense (:func:`orientation`) from one step to the next: a
       step across which one changes is refused, and a walk that cannot go on without changing one
-      stops at the dead point (``Stuck.reason == "dead point"``).
+      stops at the dead point (``Stuck.reason == "dead point"``);
+    - with ``inertia`` (a beam frame's :class:`mechtol.solver.inertia.Counter`, called with dh/dU),
+      a step across which the tangent stiffness's negative count changes is at most
+      :data:`CRITICAL_STEP` long: the critical point lies inside it, and a longer step that lands
+      on another branch with another count is refused (Newton from a long prediction may reach any
+      equilibrium there); each change is recorded in ``inertia.changes``.
     """
     dX, dq = Xb - Xa, qb - qa
     s, step, tangent, cap = 0.0, 1.0, None, 1.0
@@ -297,6 +305,8 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
                 lin = linearize(c, Xa + s * dX, U, qa + s * dq)
             if sense is None:
                 sense = orientation(c, lin.B)
+            if inertia is not None and inertia.negative is None:
+                inertia.negative = inertia(lin.B)
             try:
                 tangent = -np.linalg.solve(lin.B, lin.A @ dX + lin.Hq @ dq) if U.size else U
             except np.linalg.LinAlgError:
@@ -321,6 +331,12 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None):
                     new_sense = orientation(c, lin_new.B)
                     flip = bool(np.any((new_sense != sense) & (sense != 0) & (new_sense != 0)))
                     ok = not flip
+                if ok and inertia is not None:
+                    negative = inertia(lin_new.B)
+                    ok = negative == inertia.negative or trial - s <= CRITICAL_STEP
+                    if ok and negative != inertia.negative:
+                        inertia.changes.append((s, trial, inertia.negative, negative))
+                        inertia.negative = negative
         if ok:
             U, res, s, tangent, lin = U_new, res_new, trial, None, lin_new
             sense = np.where(sense == 0, new_sense, sense)
