@@ -66,7 +66,7 @@ from ..errors import AllocationError, ArgumentError, SolveError
 from ..model.distributions import process_ratio, wilson
 from ..model.model import Model
 from ..solver.assembly import solve, sweep
-from ..tables import html_table
+from ..tables import html_table, summarized
 from .cycle import cycle_reliability
 from .dlm import sensitivity
 from .montecarlo import monte_carlo
@@ -79,6 +79,7 @@ __all__ = ["AUTO_ITERATIONS", "Allocation", "SpecResult", "Baseline", "Declared"
 logger = logging.getLogger(__name__)
 
 
+@summarized
 @dataclass(frozen=True)
 class SpecResult:
     """One specification at some tolerances: the largest value of its quantity over its positions.
@@ -94,6 +95,7 @@ class SpecResult:
     where: dict | None
 
 
+@summarized
 @dataclass(frozen=True)
 class Baseline:
     """A baseline allocation: a base set of tolerances scaled by the largest common ``factor``
@@ -108,6 +110,7 @@ class Baseline:
     saving: float | None = None
 
 
+@summarized
 @dataclass(frozen=True)
 class Declared:
     """The declared tolerances (as the allocated quantity, t = ratio x sigma), their cost and specs."""
@@ -117,6 +120,7 @@ class Declared:
     specs: dict[str, SpecResult]
 
 
+@summarized
 @dataclass(frozen=True)
 class Allocation:
     """The result of :func:`allocate`: least-cost tolerances and what they achieve (declared units).
@@ -235,6 +239,7 @@ class Allocation:
         return {k: (b.cost if b.feasible else None) for k, b in self.baselines.items()}
 
 
+@summarized
 @dataclass(frozen=True)
 class VertexCheck:
     """A worst-case spec checked by vertex enumeration at its ``positions`` positions (with joint
@@ -248,6 +253,7 @@ class VertexCheck:
     positions: int
 
 
+@summarized
 @dataclass(frozen=True)
 class PositionCheck:
     """Monte Carlo at one position: the fraction ``inside`` the limit, its 95 % Wilson interval
@@ -260,6 +266,7 @@ class PositionCheck:
     failed: dict
 
 
+@summarized
 @dataclass(frozen=True)
 class CycleCheck:
     """A cycle spec checked by Monte Carlo with common samples through the nonlinear equations
@@ -278,6 +285,7 @@ class CycleCheck:
     passed: bool
 
 
+@summarized
 @dataclass(frozen=True)
 class MonteCarloCheck:
     """A statistical or normal spec checked by seeded Monte Carlo at some positions.

@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import ArgumentError, MechtolError
 from ..model.model import Model
 from ..solver.assembly import Sweep, model_of, rebind, sweep_of
+from ..tables import summarized
 from .dlm import sensitivity_along
 from .ellipse import Ellipse, path_normal
 from .ellipsoid import normal_plane, normal_spread
@@ -37,6 +38,7 @@ from .montecarlo import monte_carlo_along
 __all__ = ["Band", "error_band", "BandCheck", "check_band"]
 
 
+@summarized
 @dataclass(frozen=True)
 class Band:
     """The DLM error band of a point along a sweep (thesis Figure 4.4), in declared units.
@@ -300,6 +302,7 @@ def _worst_in_plane(sens, S_point, tangent) -> float:
     return max(sens.worst_case_of((N @ [np.cos(a), np.sin(a)]) @ S_point) for a in angles)
 
 
+@summarized
 @dataclass(frozen=True)
 class BandCheck:
     """Monte Carlo check of a band at some positions (what :func:`check_band` returns).

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import special
 
+from ..tables import summarized
 from .precision import kurtosis_se, skewness_se
 
 __all__ = ["Capability", "indices", "capability", "johnson_fit", "QUANTILES"]
@@ -61,6 +62,7 @@ def indices(lsl, usl, mean: float, sd: float, quantiles=None) -> dict:
     return {"cp": cp, "cpk": _cpk(mean, sd, lsl, usl), "pp": pp, "ppk": min(sides)}
 
 
+@summarized
 @dataclass(frozen=True)
 class Capability:
     """One output's capability: the first-order Cp, Cpk, Pp, Ppk at the top, each method's in

@@ -26,7 +26,7 @@ from ..errors import ArgumentError, MechtolError
 from ..model import clearances
 from ..model.model import Model
 from ..solver.assembly import Solution, solution_of, solve
-from ..tables import html_table
+from ..tables import html_table, summarized
 from .capability import capability
 from .dlm import Sensitivity, sensitivity
 from .ellipse import Ellipse, ellipse
@@ -45,6 +45,7 @@ METHODS = ("dlm", "rss", "vertex", "optimize", "mc")
 EXTRA_METHODS = ("sobol",)
 
 
+@summarized
 @dataclass(frozen=True)
 class Comparison:
     """The methods' results at one position (None where a method was not run or was skipped).

@@ -28,6 +28,7 @@ from scipy.optimize import brentq
 from ..errors import ArgumentError, ConvergenceError
 from ..solver.newton import RTOL, checkpoint
 from ..solver.inertia import ZERO, constraints
+from ..tables import summarized
 
 __all__ = ["DEFAULTS", "Event", "Branch"]
 
@@ -44,6 +45,7 @@ DEFAULTS = {
 }
 
 
+@summarized
 @dataclass(frozen=True)
 class Event:
     """A point on a branch where the stability changes or the controlling input turns.
@@ -83,6 +85,7 @@ class Event:
     U: np.ndarray = field(repr=False)
 
 
+@summarized
 @dataclass(frozen=True)
 class Branch:
     """The states along one branch of the equilibrium path, in path order.

@@ -70,7 +70,7 @@ from ..model.model import Model
 from ..solver.assembly import Sweep, model_of, sweep, sweep_of
 from ..solver.batch import OK, STATUS, Reference, solve_stacked
 from ..solver.sampling import seed_sequence
-from ..tables import html_table
+from ..tables import html_table, summarized
 from .dlm import sensitivity_along
 from .ellipse import path_normal
 from .montecarlo import BLOCK, STACK, sample, solve_grid
@@ -95,6 +95,7 @@ FLOOR = 1e-12
 _TINY = 1e-300
 
 
+@summarized
 @dataclass(frozen=True)
 class Process:
     """The first-order error process along a sweep, on the fine grid (the sweep's positions and
@@ -129,6 +130,7 @@ class Process:
                 np.einsum("ti,ij,tj->t", self.s, C, self.ds))
 
 
+@summarized
 @dataclass(frozen=True)
 class CycleReliability:
     """The share of mechanisms that leave the band somewhere along a sweep, several ways (fractions).

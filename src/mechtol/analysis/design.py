@@ -46,6 +46,7 @@ from ..model.declarations import DESIGN_OBJECTIVES, DesignSpec
 from ..model.model import Model
 from ..solver.assembly import solve, sweep
 from ..solver.sampling import seed_sequence
+from ..tables import summarized
 from .allocation import _ratios
 from .bands import check_band, error_band
 
@@ -56,6 +57,7 @@ logger = logging.getLogger(__name__)
 OBJECTIVES = DESIGN_OBJECTIVES
 
 
+@summarized
 @dataclass(frozen=True)
 class Design:
     """The result of :func:`design` (declared units).

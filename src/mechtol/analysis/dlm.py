@@ -53,13 +53,14 @@ import numpy as np
 from ..errors import ArgumentError, non_finite
 from ..solver.assembly import Solution, Sweep
 from ..solver.newton import COND_LIMIT, COND_WARN, Linearization, condition, condition_limit, linearize, singular_error
-from ..tables import html_table
+from ..tables import html_table, summarized
 
 __all__ = ["Sensitivity", "sensitivity", "sensitivity_along"]
 
 logger = logging.getLogger(__name__)
 
 
+@summarized
 @dataclass(frozen=True)
 class Sensitivity:
     """DLM sensitivities at one position, in declared units.
@@ -208,6 +209,11 @@ class Sensitivity:
         S = self.S if rows is None else np.atleast_2d(rows)
         return np.array([np.hypot(S[:, b.columns[0]], S[:, b.columns[1]]) for b in self.blocks]).T.reshape(
             S.shape[0], len(self.blocks))
+
+    def _summary_items(self) -> dict:
+        """The summary's first lines (mechtol.summaries): each output's worst case and RSS, by name."""
+        return {"worst_case": dict(zip(self.output_names, self.worst_case.tolist())),
+                "rss": dict(zip(self.output_names, self.rss.tolist()))}
 
     @property
     def worst_case(self) -> np.ndarray:

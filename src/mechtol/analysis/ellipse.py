@@ -49,6 +49,7 @@ import numpy as np
 from scipy import special
 
 from ..errors import ArgumentError
+from ..tables import summarized
 from .dlm import Sensitivity
 
 __all__ = ["Ellipse", "ellipse", "contour_yield", "sigma_level_of_probability", "path_normal"]
@@ -79,6 +80,7 @@ def path_normal(tangent) -> np.ndarray:
         return np.stack([-t[:, 1], t[:, 0]], axis=1) / np.linalg.norm(t, axis=1)[:, None]
 
 
+@summarized
 @dataclass(frozen=True)
 class Ellipse:
     """The bivariate normal model of a point: centre (nominal position) and covariance.

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..tables import summarized
 from .dlm import Sensitivity
 from .ellipse import Ellipse, contour_yield, path_normal
 
@@ -77,6 +78,7 @@ def normal_spread(tangent, covariance) -> tuple[float, np.ndarray]:
     return float(math.sqrt(max(w[-1], 0.0))), _fixed_signs(u[:, None])[:, 0]
 
 
+@summarized
 @dataclass(frozen=True)
 class Ellipsoid:
     """The trivariate normal model of a spatial point: centre (nominal position) and covariance.

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import ArgumentError
 from ..solver.assembly import Solution, Sweep
+from ..tables import summarized
 
 __all__ = ["EffortCheck", "effort_check", "CycleForces", "cycle_forces", "AGREEMENT"]
 
@@ -40,6 +41,7 @@ __all__ = ["EffortCheck", "effort_check", "CycleForces", "cycle_forces", "AGREEM
 AGREEMENT = 1e-9
 
 
+@summarized
 @dataclass(frozen=True)
 class EffortCheck:
     """One driver's effort two ways (declared units: N*m for an angle input, N for a travel).
@@ -123,6 +125,7 @@ def effort_check(solution: Solution) -> tuple[EffortCheck, ...]:
     return tuple(out)
 
 
+@summarized
 @dataclass(frozen=True)
 class CycleForces:
     """Forces over a sweep (N, N*m; ``at`` values in the input's declared unit): what

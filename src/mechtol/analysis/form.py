@@ -62,6 +62,7 @@ from ..model.distributions import standard_map, to_parameters
 from ..solver.assembly import Solution, solution_of
 from ..solver.batch import solve_many
 from ..solver.newton import linearize, newton
+from ..tables import summarized
 from .dlm import sensitivity
 
 __all__ = ["MostProbablePoint", "DesignPoints", "form", "design_points", "series_probability", "union_probability",
@@ -83,6 +84,7 @@ UNION_POINTS = 8
 FAILURE_STARTS = 4
 
 
+@summarized
 @dataclass(frozen=True)
 class MostProbablePoint:
     """One design point of one limit of one output (FORM, and SORM at that point).
@@ -165,6 +167,7 @@ class MostProbablePoint:
     sorm_note: str | None = None
 
 
+@summarized
 @dataclass(frozen=True)
 class DesignPoints:
     """Every design point found of one limit (most probable first), and what the search met.

@@ -64,7 +64,7 @@ from ..model.distributions import wilson
 from ..solver.assembly import Sweep, solve, sweep
 from ..solver.batch import OK, STATUS, Reference
 from ..solver.newton import linearize
-from ..tables import html_table
+from ..tables import html_table, summarized
 from .montecarlo import sample, solve_grid
 
 __all__ = ["Lockup", "lockup", "Closures", "closures", "REFINE"]
@@ -76,6 +76,7 @@ REFINE = 16
 _RIGID = 1e-9
 
 
+@summarized
 @dataclass(frozen=True)
 class Closures:
     """The closure slacks of a model: ``function(X, U, q)`` gives one slack per dyad (internal units,
@@ -180,6 +181,7 @@ def _rigid(c, length, u, at) -> bool:
     return abs(slope) * 2 * math.pi <= _RIGID * max(abs(value), 1e-300)
 
 
+@summarized
 @dataclass(frozen=True)
 class Lockup:
     """The share of builds that lock somewhere in the sweep: what :func:`lockup` returns.

@@ -35,11 +35,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ProblemError
+from ..tables import summarized
 from .dlm import Sensitivity
 
 __all__ = ["ModelForm", "model_form"]
 
 
+@summarized
 @dataclass(frozen=True)
 class ModelForm:
     """The model constants' effect on each output, beside the manufacturing variation (declared units).

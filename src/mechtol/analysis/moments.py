@@ -45,10 +45,12 @@ from ..model import clearances
 from ..model.distributions import central_moments
 from ..model.model import Model
 from ..solver.assembly import Solution, solution_of
+from ..tables import summarized
 
 __all__ = ["SecondOrder", "second_order", "implicit_derivatives"]
 
 
+@summarized
 @dataclass(frozen=True)
 class SecondOrder:
     """Second-order moments of the outputs, declared units.

@@ -35,13 +35,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ArgumentError, checkpoint
-from ..model.distributions import to_parameters, wilson
+from ..model.distributions import Estimate, to_parameters, wilson
 from ..model.model import Model
 from ..solver import dask_backend
 from ..solver.assembly import Solution, Sweep, solution_of
 from ..solver.batch import OK, Reference, solve_stacked
 from ..solver.sampling import check_design, seed_sequence, standard_normals
-from ..tables import html_table
+from ..tables import html_table, summarized
 from .dlm import sensitivity
 from .ellipse import contour_yield
 
@@ -107,6 +107,7 @@ def sample(model: Model, samples: int, seed: int | tuple[int, ...], sampling: st
                           axis=1)
 
 
+@summarized
 @dataclass(frozen=True)
 class MonteCarlo:
     """A Monte Carlo run at one position: statistics of the outputs, in declared units.
@@ -139,10 +140,11 @@ class MonteCarlo:
         the denominator; NaN when fewer than two solved.
     covariance : ndarray
         Sample covariance of the outputs (n_outputs x n_outputs), declared units squared.
-    inside : dict of float to tuple of float
-        n -> (fraction, low, high): fraction of the solved samples inside the
-        n-sigma contour of the DLM model of ``ellipse_outputs``, with its 95 %
-        Wilson interval (NaN where the DLM covariance of those outputs is singular).
+    inside : dict of float to Estimate
+        n -> (estimate, low, high), a :class:`~mechtol.model.distributions.Estimate`: the fraction
+        of the solved samples inside the n-sigma contour of the DLM model of ``ellipse_outputs``,
+        with its 95 % Wilson interval (``.interval``; NaN where the DLM covariance of those outputs
+        is singular).
     expected : dict of float to float
         n -> the probability the linear model predicts for that contour
         (chi-square with as many degrees of freedom as ``ellipse_outputs``).
@@ -486,7 +488,7 @@ def _summary(ref, plan, stats, samples, seed, names, idx, say_where) -> MonteCar
     for k, n in enumerate(plan.levels):
         expected[n] = contour_yield(n, len(idx))
         inside[n] = (wilson(int(total.inside[k]), solved) if plan.inverse is not None
-                     else (float("nan"), float("nan"), float("nan")))
+                     else Estimate(float("nan"), float("nan"), float("nan")))
     nominal = plan.nominal
     if solved > 1:
         cov = total.M2 / (solved - 1)

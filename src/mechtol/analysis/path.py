@@ -60,13 +60,15 @@ from scipy.optimize import brentq
 
 from ..errors import ArgumentError, ConvergenceError
 from ..solver.assembly import solve
-from .stability import stability
+from ..tables import summarized
 from .continuation import DEFAULTS, Branch, Event, _critical, _Graph, _interpolate, _principal_stretch, _projected, _Tracer
+from .stability import stability
 
 __all__ = ["DEFAULTS", "Branch", "Event", "PathQuantity", "SnapPath", "snap_path"]
 
 log = logging.getLogger(__name__)
 
+@summarized
 @dataclass(frozen=True)
 class PathQuantity:
     """A path quantity with its exact sensitivities.
@@ -101,6 +103,7 @@ class PathQuantity:
     where: str
 
 
+@summarized
 @dataclass(frozen=True)
 class SnapPath:
     """The principal and followed paths of a beam frame through its snap, and their quantities.

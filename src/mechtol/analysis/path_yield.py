@@ -25,6 +25,7 @@ from scipy.optimize import brentq
 from ..errors import ArgumentError, ConvergenceError, MechtolError
 from ..solver.assembly import solve
 from ..solver.newton import checkpoint
+from ..tables import summarized
 from .continuation import DEFAULTS, _Graph, _Tracer
 from .path import PathQuantity, SnapPath, _Sensitivity, snap_path
 
@@ -32,6 +33,7 @@ __all__ = ["SnapYield", "snap_yield"]
 
 log = logging.getLogger(__name__)
 
+@summarized
 @dataclass(frozen=True)
 class SnapYield:
     """The share of builds that stay bistable and snap within a spec, two ways.

@@ -42,6 +42,7 @@ from ..model.model import Model
 from ..solver.assembly import Solution, model_of, solution_of
 from ..solver.batch import solve_many
 from ..solver.sampling import seed_sequence
+from ..tables import summarized
 from .capability import johnson_fit
 from .dlm import sensitivity
 from .form import design_points, series_probability
@@ -60,6 +61,7 @@ def interference(load_mean: float, load_sigma: float, strength_mean: float, stre
     return float(special.ndtr((load_mean - strength_mean) / spread))
 
 
+@summarized
 @dataclass(frozen=True)
 class Exceedance:
     """Probability that an output lies below a limit: first order and Monte Carlo.
@@ -80,9 +82,10 @@ class Exceedance:
     first_order : float
         Phi((limit - nominal) / sigma): the output taken as normal (a step, 0 or 1, when
         sigma is 0).
-    mc : tuple of float or None
+    mc : Estimate or None
         Monte Carlo fraction of the solved samples below the limit with its 95 % Wilson
-        interval (fraction, low, high); None when no Monte Carlo ran.
+        interval, an :class:`~mechtol.model.distributions.Estimate` (estimate, low, high); None
+        when no Monte Carlo ran.
     samples : int
         Monte Carlo samples (0 if not run); failed samples are reported in ``failed``.
     failed : dict of str to int
@@ -201,6 +204,7 @@ def probability_below(solution: Solution | Model, output: str, limit: float = 0.
 # -- importance sampling around a design point -----------------------------------------------
 
 
+@summarized
 @dataclass(frozen=True)
 class ImportanceSample:
     """An importance-sampling estimate of a small probability.
@@ -327,6 +331,7 @@ def importance_sampling(solution: Solution | Model, event: Callable[[np.ndarray]
 # -- predicted rejects against specification limits ------------------------------------------
 
 
+@summarized
 @dataclass(frozen=True)
 class Rejects:
     """Predicted rejects of one output against its lsl/usl, in ppm, by five methods and a fitted tail.
@@ -354,7 +359,8 @@ class Rejects:
         None where they could not be computed.
     mc : tuple of float or None
         Monte Carlo's rate (ppm) of the solved samples outside the limits, with its 95 %
-        Wilson interval (ppm, low, high); None when no Monte Carlo ran.
+        Wilson interval, an :class:`~mechtol.model.distributions.Estimate` (ppm, low, high); None when
+        no Monte Carlo ran.
     form : float or None
         FORM: the union of the design points' half-spaces (ppm); None unless every limit's
         search found a design point.
@@ -568,8 +574,7 @@ def rejects(solution: Solution | Model, at: Mapping[str, float] | None = None, *
             v = mc_values[:, k]
             bad = np.count_nonzero((v < o.lsl) if o.lsl is not None else np.zeros(len(v), bool)) + \
                 np.count_nonzero((v > o.usl) if o.usl is not None else np.zeros(len(v), bool))
-            f, lo, hi = wilson(int(bad), len(v))
-            mc = (1e6 * f, 1e6 * lo, 1e6 * hi)
+            mc = wilson(int(bad), len(v)).scaled(1e6)
             fitted, family = _fitted_rejects(v, o.lsl, o.usl)
         points, searches, saddles, these = [], [], [], list(notes)
         for limit, side in ((o.lsl, "lower"), (o.usl, "upper")):

@@ -47,6 +47,7 @@ from ..model.model import Model
 from ..solver.assembly import Solution, solution_of
 from ..solver.batch import solve_many
 from ..solver.sampling import seed_sequence
+from ..tables import summarized
 from .dlm import sensitivity
 
 __all__ = ["SobolIndices", "sobol", "DISAGREEMENT"]
@@ -56,6 +57,7 @@ __all__ = ["SobolIndices", "sobol", "DISAGREEMENT"]
 DISAGREEMENT = 0.10
 
 
+@summarized
 @dataclass(frozen=True)
 class SobolIndices:
     """Sobol indices of outputs to sources (toleranced parameters, joints), declared units.

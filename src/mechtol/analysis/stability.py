@@ -50,10 +50,12 @@ import numpy as np
 from ..errors import ArgumentError, MechtolError
 from ..solver.assembly import Solution, Sweep, solve
 from ..solver.inertia import ZERO, count, stiffness
+from ..tables import summarized
 
 __all__ = ["Stability", "stability", "StabilityChange", "stability_changes", "ZERO"]
 
 
+@summarized
 @dataclass(frozen=True)
 class Stability:
     """The inertia of the tangent stiffness at one state.
@@ -129,6 +131,7 @@ def stability(solution: Solution) -> Stability:
     return Stability(*count(K, m))
 
 
+@summarized
 @dataclass(frozen=True)
 class StabilityChange:
     """A place along a sweep where the number of negative eigenvalues changes.

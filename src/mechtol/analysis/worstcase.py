@@ -47,6 +47,7 @@ from ..model.model import Model
 from ..solver.assembly import Solution, solution_of
 from ..solver.batch import solve_many
 from ..solver.newton import PRECISE, newton
+from ..tables import summarized
 from .dlm import sensitivity
 from .ellipse import path_normal
 from .ellipsoid import normal_spread
@@ -61,6 +62,7 @@ MAX_VERTICES = 2**16
 DIRECTIONS = 8
 
 
+@summarized
 @dataclass(frozen=True)
 class Vertices:
     """Outputs at every vertex of the tolerance box, as deviations from nominal (declared units).
@@ -245,6 +247,7 @@ def vertices(solution: Solution | Model, at: Mapping[str, float] | None = None, 
                     tuple(b.name for b in blocks), np.degrees(angles), directions if blocks else 0)
 
 
+@summarized
 @dataclass(frozen=True)
 class Optimum:
     """The optimisation worst case.

@@ -42,6 +42,7 @@ import numpy as np
 from scipy import optimize, special
 
 from ..errors import ArgumentError, MechtolError
+from ..tables import summarized
 
 __all__ = ["Cantilever", "end_loaded", "end_deflected", "linear_load", "linear_stress",
            "ErrorFunctionFit", "fit_error_functions", "error_function", "corrected_errors",
@@ -68,6 +69,7 @@ def _tip_angle(residual, what: str) -> float:
     return optimize.brentq(residual, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
 
 
+@summarized
 @dataclass(frozen=True)
 class Cantilever:
     """The deflected end-loaded cantilever.
@@ -163,6 +165,7 @@ def _exact_errors(theta0s):
     return x, eps_p, eps_s
 
 
+@summarized
 @dataclass(frozen=True)
 class ErrorFunctionFit:
     """The fitted error functions of thesis (3.5) and (3.8).

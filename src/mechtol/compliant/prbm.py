@@ -50,6 +50,7 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import ArgumentError, MechtolError
 from ..model import prbm_fits
+from ..tables import summarized
 from . import beams
 
 __all__ = ["CONFIGURATIONS", "Configuration", "spring_constant", "prb_length", "fit_fixed_pinned",
@@ -61,6 +62,7 @@ GAMMA = 0.85
 K_THETA = 2.61
 
 
+@summarized
 @dataclass(frozen=True)
 class Configuration:
     """A PRBM configuration: its characteristic radius factor and stiffness coefficient.
@@ -164,6 +166,7 @@ def howell_gamma(n: float) -> float:
     raise ArgumentError(f"Howell's fit covers -5 <= n <= 10, got n = {n:g}")
 
 
+@summarized
 @dataclass(frozen=True)
 class LoadRatioFit:
     """The pseudo-rigid-body constants of a fixed-pinned (end-loaded) segment for one load ratio n.

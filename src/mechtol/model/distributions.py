@@ -45,8 +45,8 @@ from ..errors import ArgumentError, ProblemError, checked_number, did_you_mean, 
 from . import clearances
 
 __all__ = ["DISTRIBUTIONS", "Spread", "resolve", "process_ratio", "truncated_sigma", "fourth_moment",
-           "to_parameter", "to_parameter_sx", "to_parameters", "standard_map", "wilson", "checked_correlation",
-           "central_moments"]
+           "to_parameter", "to_parameter_sx", "to_parameters", "standard_map", "wilson", "Estimate",
+           "checked_correlation", "central_moments"]
 
 #: distribution -> ratio tol/sigma. For "normal" it is the default (a 3-sigma
 #: process) and any ratio >= 1 may be given; for the bounded distributions the
@@ -291,21 +291,47 @@ def standard_map(model):
     return u, casadi.vertcat(*X), varied
 
 
-def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float, float]:
-    """Fraction k/n with its two-sided Wilson score interval (Newcombe, 1998, method 3).
+class Estimate(NamedTuple):
+    """An estimate with its interval: (estimate, low, high), unpacked as a 3-tuple, named as fields.
+
+    Examples
+    --------
+    >>> e = Estimate(0.5, 0.4, 0.6)
+    >>> e.estimate, e.interval
+    (0.5, (0.4, 0.6))
+    >>> fraction, low, high = e
+    """
+
+    estimate: float
+    low: float
+    high: float
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        """(low, high)."""
+        return self.low, self.high
+
+    def scaled(self, factor: float) -> "Estimate":
+        """The same estimate in another unit (a fraction as ppm: ``scaled(1e6)``)."""
+        return Estimate(factor * self.estimate, factor * self.low, factor * self.high)
+
+
+def wilson(k: int, n: int, confidence: float = 0.95) -> Estimate:
+    """Fraction k/n with its two-sided Wilson score interval (Newcombe, 1998, method 3), an
+    :class:`Estimate` (estimate, low, high).
 
     The formula of scipy.stats.binomtest(k, n).proportion_ci(method="wilson"), to the bit (the
     tests check it), without the half second that importing scipy.stats adds to every command.
     """
     if n == 0:
-        return float("nan"), 0.0, 1.0
+        return Estimate(float("nan"), 0.0, 1.0)
     k, n = int(k), int(n)
     p = k / n
     z = special.ndtri(0.5 + 0.5 * confidence)
     denom = 2 * (n + z**2)
     center = (2 * n * p + z**2) / denom
     delta = z / denom * math.sqrt(4 * n * p * (1 - p) + z**2)
-    return p, float(0.0 if k == 0 else center - delta), float(1.0 if k == n else center + delta)
+    return Estimate(p, float(0.0 if k == 0 else center - delta), float(1.0 if k == n else center + delta))
 
 
 def checked_correlation(parameters, correlations, a: str, b: str, rho) -> float:

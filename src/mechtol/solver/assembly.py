@@ -40,7 +40,7 @@ from ..errors import (ArgumentError, AssemblyError, ConvergenceError, ProblemErr
                      UnstableError, interrupted, non_finite)
 from ..model.compiled import CompiledModel
 from ..model.model import Model
-from ..tables import html_table
+from ..tables import html_table, summarized
 from .inertia import Counter
 from .newton import (condition, condition_limit, involved_unknowns, linearize, newton, null_unknowns,
                      walk)
@@ -50,6 +50,7 @@ __all__ = ["Solution", "Sweep", "solve", "sweep", "reach", "solution_of", "sweep
 logger = logging.getLogger(__name__)
 
 
+@summarized
 @dataclass(frozen=True)
 class Solution:
     """An assembled position. Vectors are in internal units (radians).
@@ -133,6 +134,10 @@ class Solution:
         """Outputs, declared units (a vector output P gives P.x and P.y)."""
         c = self.compiled
         return dict(zip(c.output_names, (self.y / c.y_scale).tolist()))
+
+    def _summary_items(self) -> dict:
+        """The summary's first lines (mechtol.summaries): where, and what was found, by name."""
+        return {"at": self.at, "outputs": self.outputs, "unknowns": self.unknowns}
 
     def _repr_html_(self) -> str:
         at = ", ".join(f"{k} = {v:g}" for k, v in self.at.items()) or "no inputs"
@@ -330,6 +335,7 @@ def _guess_vector(c: CompiledModel, guess) -> np.ndarray:
     return U0 * c.u_scale
 
 
+@summarized
 @dataclass(frozen=True)
 class Sweep:
     """Positions along a swept input. Arrays are in internal units, one row per position.

@@ -57,6 +57,7 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from ..solver_options import cache_dir
+from ..tables import summarized
 from .kernels import WIDTH, VectorStep, cached_library, compiler
 from .newton import RTOL, SENSE_BLOCK, linearize, orientation, singular_error
 
@@ -322,6 +323,7 @@ def batch_solver(compiled) -> BatchSolver:
     return compiled.memo("batch solver", lambda: BatchSolver(compiled))
 
 
+@summarized
 @dataclass(frozen=True)
 class Reference:
     """What a batch's columns are solved about: a solution's X, U and q, dU/dX there, and the
@@ -371,6 +373,7 @@ class Reference:
         return self.U[:, None] + self.dU_dX[:, rows] @ (X[rows] - self.X[rows, None])
 
 
+@summarized
 @dataclass(frozen=True)
 class BatchResult:
     """Solutions of many columns, internal units, with the status of each.
