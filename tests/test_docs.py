@@ -213,3 +213,15 @@ def test_every_export_has_numpydoc_sections(name, obj):
     content = {"PR01", "PR02", "PR03", "PR06", "PR10", "RT01", "GL08", "SS01"}
     errors = [f"{code}: {text}" for code, text in validate(f"mechtol.{name}")["errors"] if code in content]
     assert not errors, f"mechtol.{name}: " + "; ".join(errors)
+
+
+def test_one_command_convention_on_the_site():
+    # issue 42: the site writes `mechtol ...` for an active environment, said once on getting started (which
+    # alone names .venv/bin/mechtol: the install line and the convention); a page that mixes the two, or
+    # a command that would be "mechtol: command not found" without the activation, breaks it
+    pages = [p for p in (ROOT / "docs").rglob("*.md") if "_build" not in p.parts and "generated" not in p.parts]
+    mixed = [str(p.relative_to(ROOT)) for p in pages
+             if ".venv/bin/mechtol" in p.read_text() and p.name != "getting-started.md"]
+    assert not mixed, mixed
+    start = (ROOT / "docs" / "getting-started.md").read_text()
+    assert ". .venv/bin/activate" in start and "Every page of this site writes" in start
