@@ -1,12 +1,13 @@
 """Sphinx configuration of mechtol's documentation site (issue 32).
 
-Build it, offline, with warnings as errors::
+Build it, offline, nitpicky (every reference must resolve) and with warnings as errors::
 
     pip install '.[docs]'
-    python -m sphinx -W -b html docs docs/_build/html
+    python -m sphinx -n -W -b html docs docs/_build/html
 
 The Markdown pages are read by MyST; the API reference is generated from the installed package's
-docstrings (numpydoc style, read by napoleon); the gallery includes each results/ folder's README
+docstrings (numpydoc renders them; the types in them link to mechtol's pages and, through the
+inventories committed in docs/_inventories, to Python's, NumPy's, SciPy's and matplotlib's); the gallery includes each results/ folder's README
 with its figures; ``docs/_ext/mechtol_cli.py`` prints the command line's own ``--help``.
 """
 
@@ -29,7 +30,8 @@ extensions = [
     "myst_parser",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
-    "sphinx.ext.napoleon",
+    "sphinx.ext.intersphinx",
+    "numpydoc",
     "mechtol_cli",
     "mechtol_matrix",
 ]
@@ -49,10 +51,52 @@ autodoc_default_options = {"members": True, "undoc-members": False, "show-inheri
 autodoc_member_order = "bysource"
 autodoc_typehints = "none"          # the numpydoc sections state the types, with their units
 autoclass_content = "class"
-napoleon_google_docstring = False
-napoleon_numpy_docstring = True
-napoleon_use_rtype = False
-napoleon_use_ivar = True
+
+# numpydoc renders the docstrings' sections; the types in them link where a word names something
+# (mechtol's exports and classes, Python's and NumPy's types), and every other word of a type
+# ("optional", "shape (n, 2)", "default 0", "str to float") is plain text, deliberately
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = True
+numpydoc_xref_ignore = "all"
+
+
+def _aliases():
+    """Type words -> their targets: numpydoc's Python and NumPy ones, every name mechtol exports, and
+    every class a module of mechtol defines, by its bare name where that is unique."""
+    import importlib
+    import inspect
+    import pkgutil
+    from numpydoc.xref import DEFAULT_LINKS
+    out = dict(DEFAULT_LINKS)
+    out.update({"Path": "pathlib.Path", "Mapping": "collections.abc.Mapping", "mapping": "collections.abc.Mapping",
+                "Sequence": "collections.abc.Sequence", "Figure": "matplotlib.figure.Figure",
+                "Axes": "matplotlib.axes.Axes", "Generator": "numpy.random.Generator", "object": "object",
+                "Exception": "Exception"})
+    seen = {}
+    for m in pkgutil.walk_packages(mechtol.__path__, "mechtol."):
+        if m.name.endswith("__main__") or m.name.endswith("dask_backend"):
+            continue
+        module = importlib.import_module(m.name)
+        for name, obj in vars(module).items():
+            if inspect.isclass(obj) and obj.__module__ == m.name and not name.startswith("_"):
+                seen.setdefault(name, set()).add(f"{m.name}.{name}")
+    out.update({name: targets.pop() for name, targets in seen.items() if len(targets) == 1})
+    out.update({name: f"mechtol.{name}" for name in mechtol.__all__ if name != "__version__"})
+    return out
+
+
+numpydoc_xref_aliases = _aliases()
+
+# intersphinx from inventories committed under docs/_inventories (the build stays offline): each lists
+# the names of its project that mechtol's pages use, with their addresses on the project's site
+# (docs/_inventories/make.py writes them)
+intersphinx_mapping = {
+    "python": ("https://docs.python.org/3/", str(HERE / "_inventories" / "python.inv")),
+    "numpy": ("https://numpy.org/doc/stable/", str(HERE / "_inventories" / "numpy.inv")),
+    "scipy": ("https://docs.scipy.org/doc/scipy/", str(HERE / "_inventories" / "scipy.inv")),
+    "matplotlib": ("https://matplotlib.org/stable/", str(HERE / "_inventories" / "matplotlib.inv")),
+}
 
 html_theme = "alabaster"
 html_title = f"mechtol {release}"
@@ -94,5 +138,50 @@ def _plain_text_markup(app, what, name, obj, options, lines):
             literal_indent = indent
 
 
+def _in_defining_module(app, env, node, contnode):
+    """A bare name in a docstring (``:data:`STOPPED```) is looked up where the docstring is rendered:
+    on an export's own page (mechtol.Band) that is the package, not the module that defines it and the
+    name (mechtol.analysis.bands). Try the defining module, and the class there, before giving up."""
+    import importlib
+    import inspect
+    if node.get("refdomain") != "py" or node.get("reftarget", "").startswith(("mechtol.", "~")):
+        return None
+    target, module, cls = node["reftarget"], node.get("py:module"), node.get("py:class")
+    homes = []
+    # the object the page documents (its name is the page's: api/generated/mechtol.X), and the class
+    # the reference sits in
+    page = node.get("refdoc", "").rsplit("/", 1)[-1]
+    for dotted in (f"{module}.{cls}" if module and cls else None, page):
+        if not dotted or not dotted.startswith("mechtol"):
+            continue
+        parts, obj = dotted.split("."), None
+        for k in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:k]))
+            except ImportError:
+                continue
+            try:
+                for part in parts[k:]:
+                    obj = getattr(obj, part)
+            except AttributeError:
+                obj = None
+            break
+        if obj is None:
+            continue
+        home = obj.__name__ if inspect.ismodule(obj) else getattr(obj, "__module__", None)
+        if home:
+            if inspect.isclass(obj):
+                homes.append(f"{home}.{obj.__qualname__}")
+            homes.append(home)
+    candidates = [f"{home}.{target}" for home in homes if home.startswith("mechtol")]
+    py = env.domains["py"]
+    for name in candidates:
+        found = py.resolve_xref(env, node["refdoc"], app.builder, node["reftype"], name, node, contnode)
+        if found is not None:
+            return found
+    return None
+
+
 def setup(app):
     app.connect("autodoc-process-docstring", _plain_text_markup)
+    app.connect("missing-reference", _in_defining_module)

@@ -1,7 +1,8 @@
 """The documentation site builds offline with no warning, and covers what it must (issue 32).
 
 A broken link, a docstring that is not valid reStructuredText or an exported name without its page
-fails here: Sphinx runs with ``-W`` (warnings are errors), as the README tells a user to run it.
+fails here: Sphinx runs nitpicky with ``-n -W`` (every reference resolves; warnings are errors), as the
+README tells a user to run it (issue 42).
 """
 
 import re
@@ -21,8 +22,10 @@ DOCS = ROOT / "docs"
 def site(tmp_path_factory):
     pytest.importorskip("sphinx", reason="the docs extra (sphinx, myst-parser) is not installed")
     pytest.importorskip("myst_parser", reason="the docs extra (sphinx, myst-parser) is not installed")
+    pytest.importorskip("numpydoc", reason="the docs extra (numpydoc) is not installed")
     out = tmp_path_factory.mktemp("site")
-    run = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", "-q",
+    # -n: nitpicky, every reference resolves (a type, a constant, a module named in a docstring)
+    run = subprocess.run([sys.executable, "-m", "sphinx", "-n", "-W", "--keep-going", "-b", "html", "-q",
                           "-d", str(out / "doctrees"), str(DOCS), str(out / "html")],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, f"the site does not build without warnings:\n{run.stderr[-6000:]}"
@@ -34,7 +37,7 @@ def test_site_builds_without_warnings(site):
 
 
 def test_every_export_has_its_reference_page(site):
-    # every name mechtol exports, with its parameters rendered (napoleon's field list)
+    # every name mechtol exports, with its parameters rendered (numpydoc's field list)
     for name in mechtol.__all__:
         if name == "__version__":
             continue

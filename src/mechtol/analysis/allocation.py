@@ -1,9 +1,9 @@
 """Tolerance allocation: the least-cost tolerances that meet the specifications.
 
 Choose the tolerances t_j of the parameters that have a cost model
-(:class:`~mechtol.model.model.Cost`) to minimise sum_j c_j(t_j) within
+(:class:`~mechtol.model.declarations.Cost`) to minimise sum_j c_j(t_j) within
 t_min <= t_j <= t_max, subject to every specification
-(:class:`~mechtol.model.model.Spec`) at every position it applies to:
+(:class:`~mechtol.model.declarations.Spec`) at every position it applies to:
 
 - worst case:   ``sum_j |S_ij| t_j + (fixed) <= T``
 - statistical:  ``n sqrt(v^T R v + 2 v^T c + (fixed)) <= T``,   ``v_j = S_ij t_j / k_j``

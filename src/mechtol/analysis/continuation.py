@@ -1,12 +1,12 @@
 """Continuation of a beam frame's equilibrium path past its limit points and bifurcations (the machinery
 of :mod:`mechtol.analysis.path`).
 
-:class:`_Tracer` follows h(U, lambda; X) = 0 in pseudo-arclength (Keller): a step along the tangent t,
+``_Tracer`` follows h(U, lambda; X) = 0 in pseudo-arclength (Keller): a step along the tangent t,
 [K, h_lambda] t = 0 (a bordered solve), then Newton on h = 0 with t . (z - z_pred) = 0, regular at a limit
 point. Each state's stability is the negative count of the congruent stiffness S K S; where it changes,
 the critical eigenvalue is located and the point labelled a bifurcation or a limit point (:class:`Event`);
-:meth:`_Tracer.leave` finds the stable state a device reaches past one. The graph's Functions
-(:class:`_Graph`) are built once per model and evaluated through numpy buffers.
+``_Tracer.leave`` finds the stable state a device reaches past one. The graph's Functions
+(``_Graph``) are built once per model and evaluated through numpy buffers.
 
 Examples
 --------

@@ -19,7 +19,7 @@ close on the branch it was drawn on. :func:`lockup` gives the share of such buil
     the smallest closure slack over the sweep, linearised in the parameters at the position where
     the nominal's is smallest, and its probability of falling below zero under the normal model,
     Phi(-slack / sigma). A closure is a block of the block-triangular form of dh/dU
-    (:attr:`~mechtol.model.compiled.CompiledModel.closures`); a dyad of sides a and b closing a
+    (``CompiledModel.closures``); a dyad of sides a and b closing a
     distance d has the slack min(a + b - d, d - |a - b|) (a revolute dyad), a circle of radius a
     meeting a line at distance d the slack a - d (a dyad with a slider, also where the loop's two
     components close apart, as a slider-crank written with its slide along x). None, with the

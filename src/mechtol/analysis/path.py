@@ -7,7 +7,7 @@ continuation (Keller): a step along the tangent t, [K, h_lambda] t = 0, then New
 with t . (z - z_pred) = 0, which stays regular at a limit point of lambda where K = dh/dU is singular.
 Each state's stability is the number of negative eigenvalues of the tangent stiffness K on the free
 degrees of freedom (:func:`mechtol.stability`); where it changes, the critical eigenvalue is brought
-to zero by Brent's method in the arclength (to :data:`DEFAULTS` ``locate`` of the path's span), and the
+to zero by Brent's method in the arclength (to :data:`~mechtol.analysis.continuation.DEFAULTS` ``locate`` of the path's span), and the
 point is labelled a *limit point* (the tangent's lambda turns: phi . h_lambda != 0) or a *bifurcation*
 (phi . h_lambda = 0: a mode the path does not follow appears, the path goes on through it). Where the
 controlling input turns back (a fold) the point is a limit point too.
@@ -322,7 +322,7 @@ def snap_path(model, *, input: str | None = None, force: str | None = None, para
     parameters : dict, optional
         Parameters away from their means (declared units): one build's path.
     options : dict, optional
-        Continuation options, merged over :data:`DEFAULTS`.
+        Continuation options, merged over :data:`~mechtol.analysis.continuation.DEFAULTS`.
 
     Returns
     -------

@@ -117,7 +117,7 @@ def snap_yield(path: SnapPath, *, samples: int = 200, seed: int = 0, lsl: float 
     Parameters
     ----------
     path : SnapPath
-        The nominal path (:func:`snap_path`).
+        The nominal path (:func:`~mechtol.analysis.path.snap_path`).
     samples : int, default 200
         Monte Carlo builds.
     seed : int, default 0

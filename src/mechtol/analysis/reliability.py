@@ -14,7 +14,7 @@ ordinary output, and the same first-order and Monte Carlo machinery applies:
 For two independent normal quantities the closed form is :func:`interference`.
 
 Probabilities far too small for plain Monte Carlo come from the first-order
-reliability method (:func:`form`: the most probable failure point in standard
+reliability method (:func:`~mechtol.analysis.form.form`: the most probable failure point in standard
 normal space, found with IPOPT subject to the equilibrium equations) and are
 confirmed by :func:`importance_sampling` around that point, through the
 nonlinear equations. :func:`rejects` sets four estimates of the rejects against

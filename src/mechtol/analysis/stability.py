@@ -65,7 +65,7 @@ class Stability:
     negative : int
         The number of negative eigenvalues on the free degrees of freedom (0: stable).
     zero : int
-        The number within :data:`ZERO` of 0 (a state at a critical point).
+        The number within :data:`~mechtol.solver.inertia.ZERO` of 0 (a state at a critical point).
     smallest : float
         The smallest eigenvalue of the (symmetrised, unit-scaled) stiffness.
     mode : ndarray

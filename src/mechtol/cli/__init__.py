@@ -26,7 +26,7 @@ __all__ = ["main"]
 _LOG = logging.getLogger("mechtol.cli")
 
 #: the subcommands, each a module of this package, in the order --help lists them; imported by
-#: :func:`_parser` (inside :func:`main`'s handling of Ctrl-C: the analyses they import take a while)
+#: ``_parser()`` (inside :func:`main`'s handling of Ctrl-C: the analyses they import take a while)
 COMMANDS = ("solve", "sensitivity", "analyze", "sweep", "allocate", "design", "report", "reproduce", "loops",
             "imports", "fit")
 

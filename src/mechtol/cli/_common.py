@@ -200,6 +200,7 @@ def progress_bar(args, label: str = "Monte Carlo"):
 PILOT_FROM = 10**7
 #: ... and refused (unless --yes) when the pilot puts it above this many seconds
 MAX_SECONDS = 3600.0
+#: the pilot that times a large Monte Carlo solves this many samples
 PILOT_SAMPLES = 2**16
 
 

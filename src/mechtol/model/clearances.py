@@ -9,7 +9,7 @@ vector: the feature lies v from its true position, |v| <= t/2. Chase, Gao, Magle
 Sorensen (1996, "Including geometric feature variations in tolerance analysis of mechanical
 assemblies", IIE Transactions 28) add such variations to 2-D vector loops as small
 translations; a flatness or profile zone is the one-dimensional case, an offset along the
-surface's normal within -+t/2 (an ordinary parameter, declared by :meth:`Model.feature`).
+surface's normal within -+t/2 (an ordinary parameter, declared by :meth:`~mechtol.model.model.Model.feature`).
 
 How the pin sits in its hole is chosen per joint (:data:`~mechtol.model.declarations.CLEARANCE_MODELS`):
 

@@ -107,7 +107,7 @@ class Unknown:
 @dataclass(frozen=True)
 class Output:
     """A scalar output (``expr``), a planar vector output (``vector`` terms -> .x, .y), or one
-    built as a CasADi expression by an extension (``extension``: its index, see :meth:`Model.extend`)."""
+    built as a CasADi expression by an extension (``extension``: its index, see :meth:`~mechtol.model.model.Model.extend`)."""
 
     name: str
     expr: str | float | None = None
@@ -354,7 +354,7 @@ DESIGN_OBJECTIVES = ("max_normal_error", "mean_normal_error", "allocation_cost")
 
 @dataclass(frozen=True)
 class DesignSpec:
-    """What :func:`design` optimises (declared units): ``variables`` name -> (lo, hi); the
+    """What :func:`~mechtol.analysis.design.design` optimises (declared units): ``variables`` name -> (lo, hi); the
     ``objective`` (one of :data:`DESIGN_OBJECTIVES`) of the point ``point`` over the input ``over``
     (its declared sweep) at ``sigma_level``; the path constraint (``within`` of today's path at
     the input values ``at``); the toggle ``margin``."""

@@ -195,7 +195,7 @@ def _mle(family, x, seed=0):
 
 #: from this many measurements on, a family's maximum likelihood starts from scipy's fit to a seeded
 #: random POLISH_FROM of them and is polished on all of them by L-BFGS-B with the log-likelihood's
-#: exact gradient (:data:`_GRADIENTS`). scipy's Nelder-Mead on every row took 4-13 s per family on
+#: exact gradient (``_GRADIENTS``). scipy's Nelder-Mead on every row took 4-13 s per family on
 #: 10^6 rows; the polish takes a few dozen passes over the data and ends at the same optimum or a
 #: better one (the suite holds it to scipy's on 10^5 rows). The likelihood the AIC is made of is
 #: scipy's, at the polished parameters.
@@ -407,7 +407,7 @@ def fit(values, name: str = "", *, family: str | None = None, seed: int = 0, tes
 
 
 def fit_cached(values, name: str = "", *, family: str | None = None, seed: int = 0) -> Fit:
-    """:func:`fit`, kept in the cache (:mod:`mechtol.cache`) under the values, the family asked for, the
+    """:func:`fit`, kept in the cache (:func:`~mechtol.solver_options.cache_dir`) under the values, the family asked for, the
     seed and the fitting rules: a problem loaded again does not fit again (the choice takes seconds)."""
     x = _checked(values, name)
     import scipy

@@ -112,7 +112,7 @@ class _Load:
 @dataclass(frozen=True)
 class Statics:
     """What ``[mass]`` and ``[loads]`` declare, for :class:`~mechtol.model.compiled.CompiledModel`
-    to build the equilibrium from (:meth:`equations`). ``unknowns``: (name, unit); ``outputs``:
+    to build the equilibrium from (:meth:`~mechtol.model.forces.Statics.equations`). ``unknowns``: (name, unit); ``outputs``:
     (name, expression, unit); ``metres``: the length unit in metres."""
 
     bodies: tuple[_Body, ...]
@@ -253,7 +253,7 @@ class Statics:
         inertia forces and moments, the joints' reactions doing none. A second way to the efforts,
         from the same graph's position derivatives, not from the equilibrium's solve. ``velocity(e)``
         is d e/d q (one entry per input) along the mechanism (dU/dq = -B^-1 dh/dq); ``work`` is
-        what :meth:`equations` returned with them, ``inputs`` the inputs' names in q's order."""
+        what :meth:`~mechtol.model.forces.Statics.equations` returned with them, ``inputs`` the inputs' names in q's order."""
         work, phi = work
         L = self.metres
         efforts = []

@@ -112,7 +112,7 @@ class _Line:
 
 
 class Frame:
-    """A planar frame of beams, turned into a :class:`~mechtol.model.model.Model` by :meth:`build`.
+    """A planar frame of beams, turned into a :class:`~mechtol.model.model.Model` by :meth:`~mechtol.model.frame.Frame.build`.
 
     Declare parameters and inputs on ``frame.model`` (they are ordinary
     mechtol parameters, with tolerances if wanted); every coordinate, section

@@ -10,7 +10,7 @@ A :class:`Model` is declared with the builder methods below (or loaded from a
 problem file by :func:`mechtol.load`); each declaration is checked as it is made
 and kept as a frozen record (:mod:`mechtol.model.declarations`). The model compiles
 once, on first use, into a :class:`~mechtol.model.compiled.CompiledModel` that holds
-the CasADi graph and every :class:`casadi.Function` the analyses need.
+the CasADi graph and every ``casadi.Function`` the analyses need (CasADi publishes no Sphinx inventory: its names are plain).
 Declaring anything more discards the compiled form.
 
 Units: every value is given and reported in its declared unit. ``unit = "deg"``
@@ -510,7 +510,7 @@ class Model:
     def spec(self, name: str, kind: str, *, limit: float, output: str | None = None,
              point: str | None = None, sigma_level: float = 3.0, over: str | None = None,
              probability: float | None = None) -> Spec:
-        """Declare a specification for tolerance allocation (see :class:`Spec`)."""
+        """Declare a specification for tolerance allocation (see :class:`~mechtol.model.declarations.Spec`)."""
         with located("specs", str(name)):
             check_name(name)
             if name in self.specs:
@@ -523,7 +523,7 @@ class Model:
 
     def check_design(self, spec) -> tuple[str, str]:
         """Check a :class:`~mechtol.model.declarations.DesignSpec` against the declarations; returns the
-        input it sweeps and the point it keeps (planar vector output): :meth:`DesignSpec.check`."""
+        input it sweeps and the point it keeps (planar vector output): :meth:`~mechtol.model.declarations.DesignSpec.check`."""
         return spec.check(self)
 
     def with_tolerances(self, tolerances: Mapping[str, float], *, name: str | None = None,

@@ -85,7 +85,7 @@ _ENTRY_KEYS = {
 
 
 def load(path: str | os.PathLike, *, compile: bool = True) -> Model:
-    r"""Load a problem file into a checked :class:`Model`.
+    r"""Load a problem file into a checked :class:`~mechtol.model.model.Model`.
 
     Reads the file as UTF-8 TOML (format v1, ``docs/problem-format.md``) and builds the model
     with :func:`loads`: the file's path is its ``source`` (named in every error message), the
@@ -143,7 +143,7 @@ def loads(text: str, *, source: str = "<string>", default_name: str = "unnamed",
     r"""Load a problem from TOML text; see :func:`load`.
 
     Parses the text (TOML, format v1, ``docs/problem-format.md``), checks every table and key,
-    declares everything on a new :class:`Model` and compiles it. A ``[joints]`` table (a
+    declares everything on a new :class:`~mechtol.model.model.Model` and compiles it. A ``[joints]`` table (a
     mechanism described by its joints) is first turned into the vector-loop tables. The first
     fault found is raised, naming the source, the table and the key.
 

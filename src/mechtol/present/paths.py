@@ -57,7 +57,7 @@ def path_record(p) -> dict:
 
 
 def yield_record(y) -> dict:
-    """The shares of :class:`~mechtol.analysis.path.SnapYield`, each labelled by its method."""
+    """The shares of :class:`~mechtol.analysis.path_yield.SnapYield`, each labelled by its method."""
     return {"samples": y.samples, "traced": y.traced, "untraced": y.untraced, "lsl": number(y.lsl),
             "usl": number(y.usl),
             "monte_carlo": {"bistable": number(y.bistable), "in_spec": number(y.in_spec), "both": number(y.both),

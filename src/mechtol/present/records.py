@@ -69,7 +69,7 @@ def sensitivity_record(sens: Sensitivity, offsets: dict | None = None) -> dict:
 
     A joint clearance or a position zone (a block) has two sensitivity columns, ``NAME.x`` and
     ``NAME.y``, and one contribution entry, ``NAME``. ``offsets``: a model's shared process offsets
-    (:attr:`Model.offset_of`, parameter -> (offset, level, dimension)); then
+    (``Model.offset_of``, parameter -> (offset, level, dimension)); then
     ``"contribution_by_process"`` sums the shares by offset, by level, and of the dimensions' own.
     """
     names, share = sens.sources, sens.source_contribution

@@ -76,7 +76,7 @@ def reference_platform(environ=None) -> dict | None:
 
 
 def environment() -> dict:
-    """Python, the :data:`PACKAGES`' versions, the machine, numpy's CPU features and each
+    """Python, the versions of ``PACKAGES``, the machine, numpy's CPU features and each
     bundled OpenBLAS's build and the kernel it chose here (``None`` where not found)."""
     return {
         "python": platform.python_version(),

@@ -4,7 +4,7 @@ Vertex enumeration, Monte Carlo and the starts of the optimisation solve
 h(X_k, U_k; q_k) = 0 for thousands of columns X_k. The work per column is one
 compiled function (:class:`BatchSolver`): a Newton step from a start U, then, at
 its result, the scaled residual, a finiteness check and the branch test, mapped
-over chunks of columns and evaluated through :meth:`casadi.Function.buffer`.
+over chunks of columns and evaluated through ``casadi.Function.buffer`` (CasADi's names are plain: it publishes no inventory).
 
 1. **The first pass** starts every column from the DLM's linear prediction
    U_lin = U_ref + dU/dX (X - X_ref), so one step brings a typical column below
@@ -268,7 +268,7 @@ class BatchSolver:
 
 
 def sensed_closures(c) -> list[int]:
-    """The closures (:attr:`~mechtol.model.compiled.CompiledModel.closures`) whose assembly sense every
+    """The closures (``CompiledModel.closures``) whose assembly sense every
     column's solution must share with its reference: those of at most
     :data:`mechtol.solver.newton.SENSE_BLOCK` unknowns (a dyad is two; a larger block, a frame's, has no
     assembly to flip, and a costly determinant)."""

@@ -222,7 +222,7 @@ def involved_unknowns(c, B: np.ndarray, worst) -> list[str]:
 def orientation(c, B: np.ndarray) -> np.ndarray:
     """The assembly sense of each closure of ``c`` at a position: the sign (+1, -1; 0 where exactly
     singular) of the determinant of each diagonal block of dh/dU in its block triangular form
-    (:attr:`~mechtol.model.compiled.CompiledModel.closures`): for a dyad of a linkage, which side of the
+    (``CompiledModel.closures``): for a dyad of a linkage, which side of the
     line through its ends its middle joint lies on; det(dh/dU) is their product.
 
     A continuous path of regular positions keeps every sign: a sign that changes between two steps
@@ -262,7 +262,7 @@ def _yardsticks(c, U: np.ndarray, tangent: np.ndarray) -> np.ndarray:
 
 def _motion(tangent: np.ndarray, ref: np.ndarray) -> float:
     """How far the unknowns move per unit of the path parameter, predicted by the tangent: the largest
-    |dU_j/ds| over its yardstick (:func:`_yardsticks`; an unknown whose yardstick is 0 does not count)."""
+    |dU_j/ds| over its yardstick (``_yardsticks``; an unknown whose yardstick is 0 does not count)."""
     counted = ref > 0
     if not np.any(counted):
         return 0.0
@@ -281,7 +281,7 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None, inertia=No
     Invariants that make the branch test trustworthy whatever the length of the path:
 
     - a step moves no unknown further than :data:`MAX_MOTION` by its prediction (a radian for an
-      angle, see :func:`_yardsticks`): the test of :func:`off_branch`, a correction small against the
+      angle, see ``_yardsticks``): the test of :func:`off_branch`, a correction small against the
       step, is then a test against a small step, never against the whole interval;
     - every closure keeps its assembly sense (:func:`orientation`) from one step to the next: a
       step across which one changes is refused, and a walk that cannot go on without changing one
