@@ -206,11 +206,13 @@ def test_every_export_has_numpydoc_sections(name, obj):
     examples = [e for t in doctest.DocTestFinder(recurse=False).find(obj, name) for e in t.examples]
     assert any(not e.options.get(doctest.SKIP) for e in examples), f"mechtol.{name} has no runnable example"
     # and the sections say what the signature has: numpydoc's own validator, its errors of content
-    # (a parameter not documented, one documented that does not exist or out of order, a function's
-    # missing Returns, no summary); its style notes (a full stop, See Also) are not asked for
+    # (a parameter not documented, one documented that does not exist or out of order, one without a type
+    # or a description, a function's missing Returns, no summary); its style notes (a full stop, See
+    # Also) are not asked for
     from numpydoc.validate import validate
 
-    content = {"PR01", "PR02", "PR03", "PR06", "PR10", "RT01", "GL08", "SS01"}
+    # (issue 42: PR01-PR04, PR06, PR07, RT01 and GL08: every parameter there, in order, typed, described)
+    content = {"PR01", "PR02", "PR03", "PR04", "PR06", "PR07", "PR10", "RT01", "GL08", "SS01"}
     errors = [f"{code}: {text}" for code, text in validate(f"mechtol.{name}")["errors"] if code in content]
     assert not errors, f"mechtol.{name}: " + "; ".join(errors)
 

@@ -193,8 +193,10 @@ class Lockup:
     ----------
     input : str
         The swept input.
-    samples, seed :
-        The Monte Carlo's samples and their seed.
+    samples : int
+        The Monte Carlo's samples.
+    seed : int or tuple of int
+        Their seed.
     locked : int
         The samples that lock.
     monte_carlo : float
