@@ -31,7 +31,9 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.intersphinx",
+    "sphinx.ext.viewcode",
     "numpydoc",
+    "sphinx_copybutton",
     "mechtol_cli",
     "mechtol_matrix",
 ]
@@ -51,6 +53,12 @@ autodoc_default_options = {"members": True, "undoc-members": False, "show-inheri
 autodoc_member_order = "bysource"
 autodoc_typehints = "none"          # the numpydoc sections state the types, with their units
 autoclass_content = "class"
+
+# copy buttons on code blocks copy the commands and code, not the prompts (">>> ", "... ", "$ ") nor the
+# output lines of a doctest
+copybutton_prompt_text = r">>> |\.\.\. |\$ "
+copybutton_prompt_is_regexp = True
+copybutton_only_copy_prompt_lines = True
 
 # numpydoc renders the docstrings' sections; the types in them link where a word names something
 # (mechtol's exports and classes, Python's and NumPy's types), and every other word of a type

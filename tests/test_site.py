@@ -43,7 +43,10 @@ def test_every_export_has_its_reference_page(site):
             continue
         page = site / "api" / "generated" / f"mechtol.{name}.html"
         assert page.is_file(), f"no reference page for mechtol.{name}"
-        assert "Parameters" in page.read_text(), f"mechtol.{name}'s page shows no parameters"
+        html = page.read_text()
+        assert "Parameters" in html, f"mechtol.{name}'s page shows no parameters"
+        # issue 42: its source a click away (sphinx.ext.viewcode)
+        assert "viewcode-link" in html, f"mechtol.{name}'s page has no [source] link"
 
 
 def test_every_module_has_its_page(site):
@@ -76,3 +79,9 @@ def test_every_problem_is_in_the_problems_guide():
     listed = set(re.findall(r"`problems/([\w.]+\.toml)`", text))
     shipped = {p.name for p in (ROOT / "problems").glob("*.toml")}
     assert shipped <= listed, f"docs/guides/problems.md does not list {sorted(shipped - listed)}"
+
+
+def test_code_blocks_have_copy_buttons(site):
+    # issue 42: sphinx-copybutton, copying the commands and code without their prompts
+    page = (site / "getting-started.html").read_text()
+    assert "copybutton.js" in page and (site / "_static" / "copybutton.js").is_file()
