@@ -36,6 +36,7 @@ extensions = [
     "sphinx_copybutton",
     "mechtol_cli",
     "mechtol_matrix",
+    "mechtol_gallery",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
@@ -108,7 +109,7 @@ intersphinx_mapping = {
 
 html_theme = "alabaster"
 html_title = f"mechtol {release}"
-html_static_path = []
+html_static_path = ["_static"]
 html_theme_options = {
     "description": "tolerance analysis of mechanisms and compliant mechanisms",
     "fixed_sidebar": True,

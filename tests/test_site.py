@@ -85,3 +85,17 @@ def test_code_blocks_have_copy_buttons(site):
     # issue 42: sphinx-copybutton, copying the commands and code without their prompts
     page = (site / "getting-started.html").read_text()
     assert "copybutton.js" in page and (site / "_static" / "copybutton.js").is_file()
+
+
+def test_gallery_index_shows_a_thumbnail_per_reproduction(site):
+    # issue 42: the gallery's index is a grid of thumbnails, each its reproduction's first figure, linked to
+    # its page (docs/_ext/mechtol_gallery.py)
+    index = (site / "gallery" / "index.html").read_text()
+    for folder in sorted(p for p in (ROOT / "results").iterdir() if p.is_dir()):
+        page = DOCS / "gallery" / f"{folder.name}.md"
+        if not page.is_file():
+            continue
+        assert f'href="{folder.name}.html"' in index, f"the gallery's index does not link {folder.name}"
+        figures = sorted(folder.glob("*.png"))
+        if figures:
+            assert figures[0].stem in index, f"the gallery's index has no thumbnail of {folder.name}"
