@@ -27,7 +27,7 @@ copyright = "2026, the mechtol developers"
 release = version = mechtol.__version__
 
 extensions = [
-    "myst_parser",
+    "myst_nb",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.intersphinx",
@@ -38,10 +38,23 @@ extensions = [
     "mechtol_matrix",
     "mechtol_gallery",
 ]
-source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb"}
 root_doc = "index"
 exclude_patterns = ["_build", "_ext", "_templates", "Thumbs.db", ".DS_Store"]
 templates_path = ["_templates"]   # a module page documents what the module defines, not what it imports
+
+# Executed pages (MyST-NB, issue 42): a page with `file_format: mystnb` front matter is run when the site
+# is built, its cells' output and figures are what they printed and drew then; executions are cached
+# (jupyter-cache, beside the build), so a page runs again only when its code changes; a cell that
+# raises fails the build. MECHTOL_DOCS_EXECUTE=off builds without running them (the suite's site test).
+# Chosen over jupyter-sphinx (no cache) and sphinx-gallery (made for .py example scripts, not Markdown
+# guides): the pages are MyST Markdown already, and stay Markdown, diffable, without .ipynb files.
+nb_execution_mode = os.environ.get("MECHTOL_DOCS_EXECUTE", "cache")
+nb_execution_raise_on_error = True
+nb_execution_show_tb = True
+nb_execution_timeout = 900
+nb_merge_streams = True
+nb_execution_excludepatterns = ["_ext/*"]
 
 # MyST: anchors for the headings, so that page.md#a-heading links resolve
 myst_heading_anchors = 3

@@ -5,6 +5,7 @@ fails here: Sphinx runs nitpicky with ``-n -W`` (every reference resolves; warni
 README tells a user to run it (issue 42).
 """
 
+import os
 import re
 import subprocess
 import sys
@@ -23,11 +24,16 @@ def site(tmp_path_factory):
     pytest.importorskip("sphinx", reason="the docs extra (sphinx, myst-parser) is not installed")
     pytest.importorskip("myst_parser", reason="the docs extra (sphinx, myst-parser) is not installed")
     pytest.importorskip("numpydoc", reason="the docs extra (numpydoc) is not installed")
+    pytest.importorskip("myst_nb", reason="the docs extra (myst-nb) is not installed")
     out = tmp_path_factory.mktemp("site")
     # -n: nitpicky, every reference resolves (a type, a constant, a module named in a docstring)
     run = subprocess.run([sys.executable, "-m", "sphinx", "-n", "-W", "--keep-going", "-b", "html", "-q",
                           "-d", str(out / "doctrees"), str(DOCS), str(out / "html")],
-                         capture_output=True, text=True, timeout=600)
+                         capture_output=True, text=True, timeout=600,
+                         # the executed pages (getting started, the tutorial) are built without running them
+                         # here: tests/test_tutorial.py runs the tutorial's cells; the site's own build runs
+                         # them all (issue 42)
+                         env={**os.environ, "MECHTOL_DOCS_EXECUTE": "off"})
     assert run.returncode == 0, f"the site does not build without warnings:\n{run.stderr[-6000:]}"
     return out / "html"
 

@@ -1,4 +1,10 @@
-"""docs/tutorial.md, run as its reader would: its file written, its commands run, its outputs checked."""
+"""docs/tutorial.md, run as the site's build runs it: its files written, its commands run, its figure checked.
+
+The page is executed when the site is built (MyST-NB): what it shows is what its cells printed then. Here
+its cells run again, in-process (mechtol's main in place of the page's ``sh``, which runs the same
+command through the interpreter), so a command that stops working, or a file that no longer loads,
+fails the suite even where the site is built without execution.
+"""
 
 import re
 import shlex
@@ -12,84 +18,60 @@ from mechtol.cli import main
 TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
 
 
-def _blocks():
-    """(language, text) of every fenced block, in order."""
-    return [(m.group(1), m.group(2)) for m in re.finditer(r"```(\w+)\n(.*?)```", TUTORIAL.read_text(), re.S)]
+def _cells():
+    """(tags, source) of every code cell, in order."""
+    out = []
+    for m in re.finditer(r"```\{code-cell\} ipython3\n(.*?)```", TUTORIAL.read_text(), re.S):
+        body = m.group(1)
+        tags = re.match(r":tags: \[([^\]]*)\]\n\n?", body)
+        if tags:
+            body = body[tags.end():]
+        out.append(({t.strip() for t in tags.group(1).split(",")} if tags else set(), body))
+    return out
 
 
-def _normal(line: str) -> str:
-    return " ".join(line.split())
-
-
-def _check_excerpt(k, shown, printed):
-    """``shown``: runs of lines separated by "..."; each run must be consecutive lines of ``printed``, the
-    runs in order; without a leading (trailing) "..." the first (last) run is where the output starts
-    (ends)."""
-    while printed and printed[-1] == "":
-        printed = printed[:-1]
-    runs, run = [], []
-    for line in shown:
-        if line == "...":
-            runs.append(run)
-            run = []
-        else:
-            run.append(line)
-    runs.append(run)
-    at = 0
-    for i, run in enumerate(runs):
-        if not run:
-            continue
-        starts = [j for j in range(at, len(printed) - len(run) + 1) if printed[j:j + len(run)] == run]
-        assert starts, f"block {k}: not printed by the command in this order: {run}"
-        j = starts[0]
-        if i == 0:
-            assert j == 0, f"block {k}: starts inside the output without a '...' line: {run[0]!r}"
-        at = j + len(run)
-    if runs[-1]:
-        assert at == len(printed), f"block {k}: ends before the output does, without a '...' line"
-
-
-def test_excerpt_check_can_fail():
-    printed = ["a", "b", "c", "d"]
-    _check_excerpt(0, ["a", "b", "...", "d"], printed)
-    for shown in (["b", "c", "...", "d"], ["a", "c"], ["...", "c", "b"], ["a", "b", "c"]):
-        try:
-            _check_excerpt(0, shown, printed)
-        except AssertionError:
-            continue
-        raise AssertionError(f"{shown} passed")
-
-
-def test_tutorial_runs_and_shows_what_mechtol_prints(tmp_path, monkeypatch, capsys, figures):
+def test_tutorial_runs_as_the_site_runs_it(tmp_path, monkeypatch, capsys, figures):
     monkeypatch.chdir(tmp_path)
-    blocks = _blocks()
-    ran, last = 0, None
-    for k, (lang, text) in enumerate(blocks):
-        if lang == "toml":
-            name = text.splitlines()[0].lstrip("# ").replace("append to ", "")
-            mode = "a" if text.startswith("# append to") else "w"
-            with open(tmp_path / name, mode) as fh:
-                fh.write(("\n" if mode == "a" else "") + text)
-        elif lang == "sh":
-            for line in text.strip().splitlines():
-                argv = shlex.split(line)
-                assert argv[0] == "mechtol"
-                code = main(argv[1:] + ["--quiet"] if argv[1] in ("sweep", "report", "analyze") else argv[1:])
-                out = capsys.readouterr().out
-                assert code == 0, (line, out)
-                last = [_normal(v) for v in out.splitlines()]
-                ran += 1
-        elif lang == "text":
-            # what the tutorial shows is what mechtol printed for the command before it, line for line and in
-            # order; a line "..." stands for lines left out (the block starts at the output's first line,
-            # and ends at its last, unless it starts or ends with "...")
-            _check_excerpt(k, [_normal(v) for v in text.strip("\n").splitlines()], last)
-        elif lang == "python":
-            exec(compile(text, "tutorial", "exec"), {})
-    assert ran == 7
-    assert (tmp_path / "band.png").stat().st_size > 0 and (tmp_path / "report" / "report.html").exists()
+    ran, drawn = [], []
+
+    def sh(command, show=None):
+        argv = shlex.split(command)
+        assert argv[0] == "mechtol"
+        code = main(argv[1:])
+        out = capsys.readouterr().out
+        assert code == 0, (command, out)
+        ran.append(command)
+
+    def figure(path, width=720):
+        assert (tmp_path / path).stat().st_size > 0
+        drawn.append(path)
+
+    for tags, source in _cells():
+        if "remove-cell" in tags:                   # the page's own set-up (its working folder)
+            continue
+        if source.startswith("%%writefile"):
+            first, text = source.split("\n", 1)
+            args = first.split()[1:]
+            mode = "a" if args[0] == "-a" else "w"
+            with open(tmp_path / args[-1], mode) as fh:
+                fh.write(text)
+            continue
+        exec(compile(source, "tutorial", "exec"), {"sh": sh, "figure": figure, "mechtol": mechtol})
+    assert len(ran) == 7 and drawn == ["band.png"]
+    assert (tmp_path / "report" / "report.html").exists()
     # the band the tutorial draws is the crank-rocker's error band (read back from the figure)
     (band_figure,) = [fig for fig, path in figures if path.name == "band.png"]
     band = mechtol.error_band(mechtol.sweep(mechtol.load(tmp_path / "crank_rocker.toml")))
     line = band_figure.axes[0].lines[0]
     assert np.allclose(line.get_xdata(), band.values) and np.allclose(line.get_ydata(), band.normal_error, rtol=1e-12)
+
+
+def test_the_page_shows_every_file_and_command_it_runs():
+    # nothing runs that the reader does not see: the only hidden cell is the working folder's set-up, the
+    # files are written by visible cells, and each command's cell shows the command (sh prints it)
+    cells = _cells()
+    hidden = [src for tags, src in cells if "remove-cell" in tags]
+    assert len(hidden) == 1 and "workdir()" in hidden[0]
+    for tags, source in cells:
+        if "remove-input" in tags:
+            assert re.fullmatch(r'(sh\("mechtol [^"]+"(, show=(\d+|\(\d+, \d+\)))?\)\n?)+(figure\("[\w.]+"\)\n?)?', source), source
