@@ -227,3 +227,23 @@ def test_one_command_convention_on_the_site():
     assert not mixed, mixed
     start = (ROOT / "docs" / "getting-started.md").read_text()
     assert ". .venv/bin/activate" in start and "Every page of this site writes" in start
+
+
+#: the guides that are reference pages (tables of problems, of the matrix, of benchmarks), not studies
+REFERENCE_GUIDES = {"matrix.md", "problems.md", "performance.md"}
+
+
+def test_every_guide_is_an_executed_worked_study():
+    # issue 42: each guide runs when the site is built (MyST-NB), with code whose output is on the page, at
+    # least one figure drawn then, and links into the API reference
+    missing = []
+    for page in sorted((ROOT / "docs" / "guides").glob("*.md")):
+        if page.name in REFERENCE_GUIDES:
+            continue
+        text = page.read_text()
+        checks = {"executed": text.startswith("---\nfile_format: mystnb"),
+                  "code": "```{code-cell} ipython3" in text,
+                  "figure": "\nfigure(" in text or "plt.show()" in text,
+                  "API links": re.search(r"\{(func|class|mod|meth)\}`mechtol\.", text) is not None}
+        missing += [f"{page.name}: no {what}" for what, ok in checks.items() if not ok]
+    assert not missing, missing
