@@ -34,6 +34,7 @@ extensions = [
     "sphinx.ext.viewcode",
     "numpydoc",
     "sphinx_copybutton",
+    "sphinx-mathjax-offline",
     "mechtol_cli",
     "mechtol_matrix",
     "mechtol_gallery",
@@ -58,7 +59,9 @@ nb_execution_excludepatterns = ["_ext/*"]
 
 # MyST: anchors for the headings, so that page.md#a-heading links resolve
 myst_heading_anchors = 3
-myst_enable_extensions = ["colon_fence", "deflist"]
+# $...$ and $$...$$ are math, rendered by MathJax 3 served from the site itself (sphinx-mathjax-offline
+# copies its files into _static/mathjax: no CDN, the site reads offline)
+myst_enable_extensions = ["colon_fence", "deflist", "dollarmath", "amsmath"]
 
 # the API reference: one page per exported name, written by autosummary into api/generated/
 autosummary_generate = True

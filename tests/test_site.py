@@ -105,3 +105,14 @@ def test_gallery_index_shows_a_thumbnail_per_reproduction(site):
         figures = sorted(folder.glob("*.png"))
         if figures:
             assert figures[0].stem in index, f"the gallery's index has no thumbnail of {folder.name}"
+
+
+def test_no_role_shows_as_text_and_math_is_served_by_the_site(site):
+    # a MyST role written twice or outside its syntax ({func}{func}`x`) shows on the page as "{func}"; math
+    # is rendered by MathJax from the site's own _static (issue 42: no CDN, the site reads offline)
+    shown = [str(p.relative_to(site)) for p in site.rglob("*.html")
+             if re.search(r"\{(func|class|mod|meth|data)\}", p.read_text())]
+    assert not shown, shown
+    page = (site / "guides" / "worst-case-and-statistics.html").read_text()
+    assert 'src="../_static/mathjax/tex-chtml.js"' in page and "cdn." not in page.lower()
+    assert (site / "_static" / "mathjax" / "tex-chtml.js").is_file()
