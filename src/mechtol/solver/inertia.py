@@ -74,7 +74,18 @@ class Counter:
 
     def __call__(self, B) -> int:
         K = B[:self.n, :self.n] * self.scale[None, :]
-        return count(K, self.m)[0] if K.size else 0
+        if not K.size:
+            return 0
+        if not self.m:
+            # the common case, a stable state: a Cholesky factorisation succeeds (a tenth of the
+            # eigenvalues' cost on a frame of 400 unknowns); a frame with rigid bodies (their
+            # multipliers make K a saddle) and an unstable state have their eigenvalues counted
+            try:
+                np.linalg.cholesky(0.5 * (K + K.T))
+                return 0
+            except np.linalg.LinAlgError:
+                pass
+        return count(K, self.m)[0]
 
 
 def constraints(frame) -> int:

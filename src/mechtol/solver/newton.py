@@ -57,6 +57,11 @@ MIN_STEP = 2.0**-20
 #: continuation of a beam frame: a step across which its stability changes is at most this long (a
 #: fraction of the walk)
 CRITICAL_STEP = 2.0**-10
+#: continuation of a beam frame: a step's prediction moves its displacements by at most this fraction of
+#: their yardstick (a linkage's MAX_MOTION keeps a closure on its assembly; a frame has no closures, and
+#: its stability, counted at every step, is what keeps it on its path: the whole walk in one step where
+#: the frame is linear enough for Newton to take it)
+FRAME_MOTION = 1.0
 #: continuation: at most this many steps per walk (a walk creeping towards a limit stops)
 MAX_STEPS = 400
 #: continuation: a step moves no unknown further than this by its prediction: radians for an angle,
@@ -314,7 +319,7 @@ def walk(c, Xa, qa, Xb, qb, U, res, lin: Linearization | None = None, inertia=No
             if ref is None:
                 ref = _yardsticks(c, U, tangent)
             motion = _motion(tangent, ref) if np.all(np.isfinite(tangent)) else 0.0
-            cap = MAX_MOTION / motion if motion > 0 else 1.0
+            cap = (FRAME_MOTION if inertia is not None else MAX_MOTION) / motion if motion > 0 else 1.0
             step = min(step, cap)
         trial = min(1.0, s + step)
         ok = bool(np.all(np.isfinite(tangent)))
