@@ -15,8 +15,10 @@ through the interpreter that builds the site (``sys.executable -m mechtol``: not
 PATH or activated); a command that fails raises, and the build with it.
 """
 
+import atexit
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -30,6 +32,7 @@ def workdir() -> Path:
     here = Path(tempfile.mkdtemp(prefix="mechtol-docs-"))
     (here / "problems").symlink_to(ROOT / "problems", target_is_directory=True)
     os.chdir(here)
+    atexit.register(shutil.rmtree, here, ignore_errors=True)   # gone with the page's kernel
     return here
 
 
