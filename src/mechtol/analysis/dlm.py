@@ -211,7 +211,7 @@ class Sensitivity:
             S.shape[0], len(self.blocks))
 
     def _summary_items(self) -> dict:
-        """The summary's first lines (mechtol.summaries): each output's worst case and RSS, by name."""
+        """The summary's first lines (mechtol.tables.summarized): each output's worst case and RSS, by name."""
         return {"worst_case": dict(zip(self.output_names, self.worst_case.tolist())),
                 "rss": dict(zip(self.output_names, self.rss.tolist()))}
 

@@ -136,7 +136,7 @@ class Solution:
         return dict(zip(c.output_names, (self.y / c.y_scale).tolist()))
 
     def _summary_items(self) -> dict:
-        """The summary's first lines (mechtol.summaries): where, and what was found, by name."""
+        """The summary's first lines (mechtol.tables.summarized): where, and what was found, by name."""
         return {"at": self.at, "outputs": self.outputs, "unknowns": self.unknowns}
 
     def _repr_html_(self) -> str:
@@ -157,7 +157,9 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
     The guesses of the problem belong to its declared input values: Newton starts
     there, and an input asked for at another value is reached by continuation
     from the declared one, so that the answer is on the declared assembly branch
-    (never a silent jump to another one).
+    (never a silent jump to another one). A beam frame's guesses are its unloaded
+    state: it is continued from rest, the stability of each state counted on the
+    way, and an unstable state is refused (:class:`~mechtol.errors.UnstableError`).
 
     Parameters
     ----------
@@ -189,6 +191,9 @@ def solve(model: Model, at: Mapping[str, float] | None = None, *,
         with the largest residuals and the unknowns most involved in them.
     AssemblyError
         The requested input value cannot be reached from the declared one.
+    UnstableError
+        A beam frame's equilibrium continued from rest is unstable there (a subclass of
+        AssemblyError; the message says where the stability was lost).
     ProblemError
         ``at``, ``parameters`` or ``guess`` names what is not declared, gives a value that is
         not a finite number, or (a sequence) has the wrong length.
@@ -259,7 +264,7 @@ def _stable(model: Model, counters, q) -> None:
     ``counters``: (input index, from, to, Counter) of each input walked, in order.
     """
     c = model.compiled
-    k, _, _, last = counters[-1]
+    last = counters[-1][3]
     if not last.negative:
         return
     lost, where = None, ""
