@@ -27,8 +27,6 @@ import signal
 import threading
 from collections.abc import Iterable
 
-import numpy as np
-
 __all__ = [
     "MechtolError",
     "ProblemError",
@@ -554,6 +552,9 @@ def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
 
 def non_finite(names, values, what: str, where: str) -> None:
     """Raise :class:`NonFiniteError` if any of ``values`` is not finite, naming those entries."""
+    import numpy as np       # here, not at the top: the command line imports this module before its
+                             # handling of Ctrl-C is in place, and numpy's import takes a tenth of a second
+
     bad = [(n, v) for n, v in zip(names, np.asarray(values, dtype=float).ravel()) if not np.isfinite(v)]
     if bad:
         listed = ", ".join(f"{n} ({v})" for n, v in bad)
@@ -585,7 +586,8 @@ def interrupted(err: BaseException) -> bool:
 
 
 
-#: the Ctrl-Cs the handler of :func:`interrupts_kept` noted and no checkpoint has raised yet
+#: the Ctrl-Cs the handler of :func:`interrupts_kept` noted within its outermost block, which clears it
+#: as it ends: until then every :func:`checkpoint` raises again
 _NOTED: list = []
 
 
@@ -595,9 +597,12 @@ def _note(signum, frame):
 
 
 def checkpoint() -> None:
-    """Raise KeyboardInterrupt if a Ctrl-C was noted and swallowed on its way (see :func:`interrupts_kept`)."""
+    """Raise KeyboardInterrupt if a Ctrl-C was noted within the running :func:`interrupts_kept` block.
+
+    It raises at every checkpoint until the outermost block ends, so an interrupt swallowed on its way,
+    the one a checkpoint raised among them, stops the run at the next.
+    """
     if _NOTED:
-        _NOTED.clear()
         raise KeyboardInterrupt
 
 
@@ -607,10 +612,13 @@ def interrupts_kept():
 
     Python raises KeyboardInterrupt wherever the main thread is when the signal is handled, and some
     places swallow it: CasADi's IPOPT interface catches it (and returns NonIpopt_Exception_Thrown), a
-    weakref callback or ``__del__`` discards it. A noted interrupt is raised again at the next
-    :func:`checkpoint` (the solver core's Newton, between reproduce targets) or when the block ends.
-    Blocks nest; outside the main thread, or under a SIGINT handler of someone else's, the block
-    changes nothing.
+    C function that looks up an attribute clears every error (``PyObject_HasAttr``), a weakref callback
+    or ``__del__`` discards it, an import turns it into an ImportError. A noted interrupt is raised
+    again at every :func:`checkpoint` (the solver core's Newton, between Monte Carlo batches and
+    reproduce targets) and when the block ends, and it wins over any other exception leaving the
+    block (the failed solve or import it caused). Only the outermost block forgets it, as the
+    interrupt leaves it. Blocks nest; outside the main thread, or under a SIGINT handler of someone
+    else's, the block changes nothing.
     """
     ours = signal.getsignal(signal.SIGINT) is _note
     if threading.current_thread() is not threading.main_thread() or not (
@@ -621,11 +629,31 @@ def interrupts_kept():
         _NOTED.clear()
         signal.signal(signal.SIGINT, _note)
     try:
-        yield
-    except KeyboardInterrupt:
-        _NOTED.clear()
-        raise
+        try:
+            yield
+        except KeyboardInterrupt:
+            raise
+        except BaseException as err:
+            if _NOTED:                # what the swallowed interrupt left behind: the interrupt it is
+                raise KeyboardInterrupt from err
+            raise
+        checkpoint()
     finally:
         if not ours:
+            _forget_interrupts()
+
+
+def _forget_interrupts() -> None:
+    """Python's own SIGINT handler back and the noted interrupts forgotten (the outermost block's end).
+    ``signal.signal`` first runs a handler whose signal is pending, ours: a Ctrl-C at that very instant
+    is raised once the default handler is in place."""
+    late = False
+    while True:
+        try:
             signal.signal(signal.SIGINT, signal.default_int_handler)
-    checkpoint()
+            break
+        except KeyboardInterrupt:
+            late = True
+    _NOTED.clear()
+    if late:
+        raise KeyboardInterrupt

@@ -45,17 +45,21 @@ def test_an_interrupted_run_leaves_complete_files_or_none(tmp_path):
     from mechtol.reproduce import TARGETS
 
     out = tmp_path / "results"
+
+    def summaries():             # moved in: pathlib's "*" matches the hidden staging folders as well
+        return [p for p in out.glob("*/summary.json") if not p.parent.name.startswith(".")]
+
     run = subprocess.Popen([*MECHTOL, "reproduce", "all", "--out", str(out), "--quiet"], stderr=subprocess.PIPE,
                            preexec_fn=_interruptible)
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not list(out.glob("*/summary.json")):
+    while time.monotonic() < deadline and not summaries():
         time.sleep(0.05)
     assert run.poll() is None, "the run ended before it could be interrupted"
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130                       # 128 + SIGINT: it stopped because it was told to
     assert b"interrupted" in err and b"Traceback" not in err
-    written = list(out.glob("*/summary.json"))
+    written = summaries()
     assert 1 <= len(written) < len(TARGETS)            # cut short, and what it wrote is kept
     for summary in written:
         json.loads(summary.read_text())                # every summary present is complete
@@ -150,6 +154,111 @@ def test_an_interrupt_a_weakref_callback_swallowed_is_raised_again(interrupt_han
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
+def test_a_swallowed_interrupt_stays_noted_until_the_outermost_block_ends(interrupt_handler):
+    # a SIGINT was sometimes lost (issue 42's stop, 4 in 80 runs): the checkpoint that raised a noted
+    # interrupt, and every inner block it left, forgot it, so an interrupt swallowed a second time (by a
+    # C function clearing the error, or an inner caller) was gone. Now every checkpoint raises it again
+    # until the outermost block ends, and it wins over the error it caused on its way out
+    import os
+
+    from mechtol.errors import checkpoint, interrupts_kept
+
+    def swallowed(action):
+        try:
+            action()
+        except KeyboardInterrupt:
+            return True
+        return False
+
+    def sigint():
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10_000):          # the handler runs here
+            pass
+
+    def inner():
+        with interrupts_kept():
+            assert swallowed(sigint)                         # swallowed where it was raised
+        raise AssertionError("the inner block ended without raising the noted interrupt")
+
+    with pytest.raises(KeyboardInterrupt) as leaving:
+        with interrupts_kept():
+            assert swallowed(inner)                          # its end raised it; an inner caller swallows it
+            assert swallowed(checkpoint)                     # raised again, swallowed again ...
+            assert swallowed(checkpoint)                     # ... and again
+            raise ValueError("the failed solve the interrupt caused")
+    assert isinstance(leaving.value.__cause__, ValueError)
+    with interrupts_kept():                                  # forgotten once the outermost block has ended
+        checkpoint()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_an_interrupt_another_thread_took_before_reproduces_exec_reaches_the_new_process(interrupt_handler,
+                                                                                            monkeypatch):
+    # `reproduce` blocks SIGINT in its thread and execs itself pinned; numpy's OpenBLAS workers do not
+    # block it, so a Ctrl-C just before the exec was taken by one of them and the exec erased it (the
+    # run went on for minutes). The C handler writes it into the wakeup pipe the new process inherits
+    import importlib
+    import os
+    import select
+    import threading
+
+    from mechtol import cli
+
+    environment = importlib.import_module("mechtol.reproduce.environment")   # the module, not its function
+
+    class Execed(Exception):
+        pass
+
+    taken, seen = [], {}
+    done = threading.Event()
+    worker = threading.Thread(target=done.wait, args=(30,))      # started before the block, as OpenBLAS's are
+    worker.start()
+
+    def execve(path, args, env):
+        signal.pthread_kill(worker.ident, signal.SIGINT)        # the C handler runs in the worker
+        pipe = int(env[cli.INTERRUPT_PIPE])
+        if select.select([pipe], [], [], 10)[0]:
+            seen["byte"] = os.read(pipe, 64)
+        raise Execed
+
+    monkeypatch.setattr(environment, "reference_platform", lambda environ=None: {"MECHTOL_ISA": "x86-64-v3"})
+    monkeypatch.setattr(os, "execve", execve)
+    signal.signal(signal.SIGINT, lambda signum, frame: taken.append(signum))   # this process's own, no raise
+    try:
+        with pytest.raises(Execed):
+            cli._as_the_reference(["reproduce", "all"])
+    finally:
+        done.set()
+        worker.join()
+    assert seen.get("byte") == bytes([signal.SIGINT])
+    assert signal.set_wakeup_fd(-1) == -1                     # the wakeup restored
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())     # unblocked again
+
+
+def test_the_new_process_raises_the_interrupt_the_pipe_holds():
+    import os
+
+    from mechtol.cli import INTERRUPT_PIPE
+
+    def run(byte):
+        read, write = os.pipe()
+        os.write(write, byte)
+        os.close(write)
+        try:
+            return subprocess.run([*MECHTOL, "--version"], env={**os.environ, INTERRUPT_PIPE: str(read)},
+                                  pass_fds=(read,), capture_output=True, text=True, preexec_fn=_interruptible)
+        finally:
+            os.close(read)
+
+    interrupted = run(bytes([signal.SIGINT]))
+    assert interrupted.returncode == 130 and interrupted.stderr.splitlines() == ["mechtol: interrupted"]
+    calm = run(b"")
+    assert calm.returncode == 0 and calm.stdout.startswith("mechtol ") and calm.stderr == ""
+    odd = subprocess.run([*MECHTOL, "--version"], env={**os.environ, INTERRUPT_PIPE: "not a pipe"},
+                         capture_output=True, text=True)
+    assert odd.returncode == 0
+
+
 def test_reproduce_computes_as_the_reference_platform(tmp_path):
     # results/ were written on x86-64-v3 (numpy's X86_V3 loops, OpenBLAS Haswell, the step at v3):
     # the command pins itself to that platform where the CPU can run it, so that a newer CPU
@@ -198,11 +307,6 @@ def test_an_inherited_ignored_interrupt_is_kept():
     assert run.returncode == 0 and run.stdout == "kept going\n", run.stderr
 
 
-# A SIGINT is sometimes lost (the command runs on: status 0, or past the timeout): 4 of about 80 runs on
-# 2026-12-24, for report, reproduce and analyze, at 0.3, 0.7 and 1.5 s, on clean installs and in the editable
-# venv alike. A known defect under investigation (issue notes of that stop), recorded here rather than hidden:
-# every cell still runs and reports, and fails the suite again once the cause is fixed and strict is set
-@pytest.mark.xfail(reason="a SIGINT is sometimes lost (under investigation)", strict=False)
 @pytest.mark.parametrize("delay", [0.3, 0.7, 1.5])
 @pytest.mark.parametrize("command", [
     ["analyze", "{problems}/fourbar_fig41.toml", "--samples", "100000000", "--yes"],

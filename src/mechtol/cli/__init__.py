@@ -9,6 +9,7 @@ print one line ``mechtol: error: ...`` on stderr and exit with status 2;
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import logging
 import os
@@ -19,7 +20,7 @@ import traceback
 import warnings
 
 from .._version import __version__
-from ..errors import MechtolError, ProblemError, SolveError, interrupted, interrupts_kept
+from ..errors import MechtolError, ProblemError, SolveError, checkpoint, interrupted, interrupts_kept
 
 __all__ = ["main"]
 
@@ -83,6 +84,13 @@ def _keep_freed_memory() -> bool:
     return mallopt(_M_TOP_PAD, TOP_PAD) == 1
 
 
+#: the environment variable that hands reproduce's pinned process the read end of a pipe that held
+#: this process's signal wakeup: a Ctrl-C whose handler ran in another thread (numpy's OpenBLAS
+#: workers do not block SIGINT) just before the exec, too late for this process to raise it, is a byte
+#: there
+INTERRUPT_PIPE = "MECHTOL_INTERRUPT_PIPE"
+
+
 def _as_the_reference(argv: list[str]) -> None:
     """``mechtol reproduce`` as a command runs itself again pinned to the reference platform
     (:func:`mechtol.reproduce.environment.reference_platform`), so that results/ come out byte for
@@ -98,37 +106,80 @@ def _as_the_reference(argv: list[str]) -> None:
         return
     sys.stdout.flush()
     sys.stderr.flush()
-    # a Ctrl-C while the new process starts (Python, its imports: before main's handling is in place)
-    # waits: the signal mask is kept across exec, and main unblocks it inside its handling
-    if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    # a Ctrl-C from here on reaches the new process: blocked in this thread, it waits across the exec
+    # (the mask is kept, and main unblocks it inside its handling); one the C handler took in another
+    # thread meanwhile is a byte in the wakeup pipe, whose read end the new process inherits
+    read, write = os.pipe()
+    os.set_blocking(write, False)
+    os.set_inheritable(read, True)
+    wakeup = signal.set_wakeup_fd(write)
     try:
-        os.execve(sys.executable, [sys.executable, "-m", "mechtol", *argv], {**os.environ, **pins})
-    finally:            # reached only where the exec failed: this process goes on, interruptible again
+        if hasattr(signal, "pthread_sigmask"):
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        checkpoint()                               # one this process noted before: raised here
+        os.execve(sys.executable, [sys.executable, "-m", "mechtol", *argv],
+                  {**os.environ, **pins, INTERRUPT_PIPE: str(read)})
+    finally:            # reached only where the exec did not happen: this process goes on, interruptible again
+        signal.set_wakeup_fd(wakeup)
+        os.close(read)
+        os.close(write)
         _deliver_held_interrupts()
+
+
+def _interrupts_across_exec() -> None:
+    """Raise KeyboardInterrupt if the process that ran this one (:func:`_as_the_reference`) took a Ctrl-C
+    it had no time to raise: a byte in the pipe named by :data:`INTERRUPT_PIPE` (taken out of the
+    environment, so that nothing this process runs inherits it)."""
+    fd = os.environ.pop(INTERRUPT_PIPE, None)
+    if fd is None:
+        return
+    try:
+        fd = int(fd)
+        os.set_blocking(fd, False)
+        taken = os.read(fd, 64)           # its write end closed with the exec: b"" when nothing came
+    except (ValueError, OSError):         # not a pipe of ours (a variable set by hand)
+        return
+    finally:
+        with contextlib.suppress(TypeError, OSError):
+            os.close(fd)
+    if taken:
+        raise KeyboardInterrupt
+
+
+def _unraisable_interrupts_quiet() -> None:
+    """A Ctrl-C raised inside a ``__del__`` or a weakref callback is printed by Python as "Exception ignored
+    in ..." and dropped; in mechtol's own process it is noted (:func:`mechtol.errors.interrupts_kept`) and
+    raised again at the next checkpoint, so that the one line "mechtol: interrupted" is all that is said.
+    Every other unraisable exception goes to Python's own hook."""
+    default = sys.unraisablehook
+
+    def hook(unraisable):
+        if not isinstance(unraisable.exc_value, KeyboardInterrupt):
+            default(unraisable)
+    sys.unraisablehook = hook
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal error, 130
     interrupted: a Ctrl-C at any moment, the imports of the first second included)."""
     try:
-        _deliver_held_interrupts()
-        code = _main(argv)
-        if code == 130 and argv is None:        # interrupted, and said so: end as below
-            _exit_interrupted()
-        return code
-    except Exception as err:     # an interrupt in disguise (an import, CasADi) before _main's own handling
+        # from its first line on, an interrupt is noted (errors.interrupts_kept): one that an import or
+        # CasADi swallows is raised again at the next checkpoint or as the block ends, never lost
+        with interrupts_kept():
+            _deliver_held_interrupts()
+            if argv is None:
+                _unraisable_interrupts_quiet()
+                _interrupts_across_exec()
+            return _main(argv)
+    except Exception as err:     # an interrupt in disguise, under a SIGINT handler of someone else's
         if not interrupted(err):
             raise
-        print("mechtol: interrupted", file=sys.stderr)
-        if argv is None:
-            _exit_interrupted()
-        return 130
     except KeyboardInterrupt:
-        print("mechtol: interrupted", file=sys.stderr)
-        if argv is None:
-            _exit_interrupted()
-        return 130
+        pass
+    print("mechtol: interrupted", file=sys.stderr)
+    if argv is None:
+        _exit_interrupted()
+    return 130
 
 
 def _exit_interrupted() -> None:
@@ -189,13 +240,9 @@ def _main(argv: list[str] | None) -> int:
     except BrokenPipeError:  # stdout closed early (| head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except KeyboardInterrupt:
-        print("mechtol: interrupted", file=sys.stderr)
-        return 130
     except Exception as err:  # a bug in mechtol: say so, briefly
-        if interrupted(err):
-            print("mechtol: interrupted", file=sys.stderr)
-            return 130
+        if interrupted(err):      # an interrupt in disguise: main says so
+            raise KeyboardInterrupt from None
         if args.debug:
             traceback.print_exc()
         print(f"mechtol: internal error: {type(err).__name__}: {err} "
