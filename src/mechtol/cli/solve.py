@@ -1,6 +1,8 @@
-"""``mechtol solve``: the nominal position of a mechanism."""
+"""``mechtol solve``: the nominal position of a mechanism (and, with ``--draw``, its drawing)."""
 
 from __future__ import annotations
+
+import sys
 
 from ..present.records import solution_record
 from ..present.render import solution_text
@@ -12,11 +14,28 @@ def add_parser(sub):
                        description="Solve h(X, U; q) = 0 at the nominal parameters and print the "
                                    "unknowns and outputs, in their declared units.")
     add_problem_arguments(p)
+    p.add_argument("--draw", metavar="FILE.png",
+                   help="also draw the mechanism at the position into FILE.png: its joints and links named "
+                        "(a [joints] file), its frame undeformed and deformed ([frame]), or each vector loop "
+                        "from the origin ([[loop]]); an explicit formula has nothing to draw")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     model, at = load_problem(args, outputs=False)
     sol, _ = position(model, at)
+    if args.draw:              # drawn before anything is printed: a problem with nothing to draw is an error
+        from ..present.drawing import mechanism
+        from ..present.files import save_figure
+        from ..present.plots import close
+
+        fig = mechanism(sol)
+        try:
+            path = save_figure(fig, args.draw)
+        finally:
+            close(fig)
     record = solution_record(sol)
-    return emit(args, model, record, solution_text)
+    code = emit(args, model, record, solution_text)
+    if args.draw and not args.quiet:
+        print(f"wrote {path}", file=sys.stderr)
+    return code

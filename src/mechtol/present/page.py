@@ -5,7 +5,7 @@ Everything on it comes from the results the analyses return (the same records as
 :mod:`mechtol.present.render` and :mod:`mechtol.present.plots` and inlined as PNG data URIs: no external script,
 font or style sheet, so it opens offline and prints. Sections: the problem (parameters with
 nominal, tolerance, distribution and unit; clearances and features; inputs; the position); the
-nominal position with a drawing of the mechanism's loops; sensitivities, stack-ups and a Pareto
+nominal position with a drawing of the mechanism (:func:`mechtol.present.drawing.mechanism`); sensitivities, stack-ups and a Pareto
 chart of the contributions; the worst case by DLM, vertices and IPOPT with the ellipse (or the
 ellipsoid's projections) and the Monte Carlo cloud; Monte Carlo with its failure accounting;
 rejects and capability with histograms where outputs have limits; Sobol indices where they were
@@ -27,8 +27,9 @@ import numpy as np
 from .._version import __version__
 from ..analysis.bands import error_band
 from ..analysis.forces import cycle_forces, effort_check
+from ..errors import ArgumentError
 from ..tables import cell, html_table
-from . import plots
+from . import drawing, plots
 from .records import comparison_record, lockup_record
 from .render import comparison_figure, histogram_figure, pareto_figure
 from .sweeps import band_figure, cycle_figure, cycle_rows, lockup_line
@@ -123,15 +124,11 @@ def _position(model, result) -> str:
     sol = result.solution
     rows = [["unknown", k, v] for k, v in sol.unknowns.items()] + [["output", k, v] for k, v in sol.outputs.items()]
     parts = [html_table(["", "name", "value"], rows, caption="The nominal position")]
-    c = sol.compiled
-    polys = c.loop_points(sol.X, sol.U, sol.q)
-    if polys:
-        point = model.point
-        pts = [(point[0][:-2], (sol.outputs[point[0]], sol.outputs[point[1]]))] if point and len(point) == 2 else []
-        labels = [f"loop {lp.name}, its vectors end to end" for lp in model.loops if not lp.spatial and lp.vectors]
-        parts.append(_img(plots.loops(polys, points=pts, labels=labels, unit=model.length_unit or "",
-                                      title=f"{model.name} at {', '.join(f'{k} = {v:g}' for k, v in sol.at.items())}"),
-                          "the mechanism"))
+    if model.frame is None:                 # a frame is drawn in its own section
+        try:
+            parts.append(_img(drawing.mechanism(sol), "the mechanism"))
+        except ArgumentError:               # an explicit formula, spatial loops: nothing to draw
+            pass
     return _section("The nominal position", *parts)
 
 
@@ -315,14 +312,10 @@ def _frame(model, result) -> str:
     """A beam frame (a problem file's [frame]) drawn undeformed and deformed at the position."""
     if model.frame is None:
         return ""
-    initial, moved, elements = model.frame.nodes_xy(result.solution)
-    span = np.ptp(np.vstack([initial, moved]), axis=0)
-    slender = bool(span.min() < 0.1 * span.max())          # a flexure: its deflection drawn on its own scale
+    elements = model.frame.nodes_xy(result.solution)[2]
     at = result.solution.compiled.format_at(result.solution.q)
-    fig = plots.frame(initial, moved, elements, equal=not slender, unit=model.length_unit or "",
-                      title=f"{model.name} at {at}" + (" (y exaggerated)" if slender else ""))
     return _section("The frame", _p(f"{len(elements)} beam elements, undeformed (dashed) and deformed at {at}."),
-                    _img(fig, "the frame"))
+                    _img(drawing.mechanism(result.solution), "the frame"))
 
 
 def _allocation(allocation, failed: str | None = None) -> str:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["linkage", "loops", "point_errors", "projections", "band", "curves", "frame", "pareto", "histogram",
+__all__ = ["linkage", "loop_panels", "point_errors", "projections", "band", "curves", "frame", "pareto", "histogram",
            "close"]
 
 
@@ -27,7 +27,7 @@ def close(fig) -> None:
     _pyplot().close(fig)
 
 
-def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit=""):
+def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit="", sliders=(), joints=()):
     """Draw a planar linkage.
 
     Parameters
@@ -42,6 +42,19 @@ def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit=
         Labelled points (a coupler point).
     paths : list of (label, xs, ys) or (label, xs, ys, style)
         Curves (a coupler curve); style a dict of matplotlib keyword arguments.
+    title : str
+        The figure's title.
+    unit : str
+        The length unit of the axes.
+    sliders : list of (x, y)
+        Sliding joints, drawn as squares.
+    joints : list of (label, (x, y))
+        Joint names, written beside each joint.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The drawing.
     """
     fig, ax = _pyplot().subplots(figsize=(7, 5.5))
     for label, xs, ys, *style in paths:
@@ -58,6 +71,11 @@ def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit=
                     xytext=(5, 5), fontsize=9)
     for x, y in pivots:
         ax.plot(x, y, "^", color="k", ms=10)
+    for x, y in sliders:
+        ax.plot(x, y, "s", color="k", ms=11, mfc="w", mew=1.5)
+    for label, (x, y) in joints:
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(-6, -13), fontsize=8, color="0.3",
+                    ha="right")
     for label, (x, y) in points:
         ax.plot(x, y, "o", color="tab:red", ms=7)
         ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6), color="tab:red")
@@ -404,20 +422,56 @@ def measurements(panels, *, title: str, unit: str = ""):
     return fig
 
 
-def loops(polylines, *, points=(), title: str = "", unit: str = "", labels=()):
-    """A mechanism drawn as its vector loops: each loop's vectors end to end from the origin
-    (``polylines``, (n + 1) x 2 arrays), joints as circles, and labelled ``points``."""
-    fig, ax = _pyplot().subplots(figsize=(7, 5.5))
-    for k, pts in enumerate(polylines):
-        colour = _SERIES[(k + 1) % len(_SERIES)]
-        ax.plot(pts[:, 0], pts[:, 1], "-o", color=colour, lw=2.2, ms=5, mfc="w",
-                label=labels[k] if k < len(labels) else f"loop {k + 1}")
-    ax.plot(0, 0, "^", color="k", ms=10)
-    for label, (x, y) in points:
-        ax.plot(x, y, "o", color="tab:red", ms=7)
-        ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6), color="tab:red")
-    ax.set_aspect("equal", adjustable="datalim")
-    _plane(ax, unit, title)
+def loop_panels(polylines, names, labels, *, points=(), title: str = "", unit: str = ""):
+    """Vector loops, one panel each: a loop's vectors end to end from the origin (``polylines``, (n + 1)
+    x 2 arrays), each named at its middle.
+
+    Parameters
+    ----------
+    polylines : list of numpy.ndarray
+        Each loop's points, its vectors laid end to end from the origin.
+    names : list of str
+        The loops' names (each panel's title).
+    labels : list of list of str
+        Each loop's vectors' names, in the order written.
+    points : list of list of (label, (x, y))
+        The labelled points (a coupler point) drawn in each panel.
+    title : str
+        The figure's title.
+    unit : str
+        The length unit of the axes.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The drawing.
+    """
+    n = len(polylines)
+    cols = min(n, 3)
+    rows = -(-n // cols)
+    fig, axes = _pyplot().subplots(rows, cols, figsize=(4.6 * cols, 4.2 * rows + 0.5), squeeze=False)
+    for k, ax in enumerate(axes.flat):
+        if k >= n:
+            ax.set_visible(False)
+            continue
+        pts, colour = polylines[k], _SERIES[(k + 1) % len(_SERIES)]
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color=colour, lw=2.2, ms=5, mfc="w")
+        for label, a, b in zip(labels[k], pts[:-1], pts[1:]):
+            if np.hypot(*(b - a)) > 0:
+                ax.annotate(label, (a + b) / 2, textcoords="offset points", xytext=(4, 4), fontsize=9)
+        ax.plot(0, 0, "^", color="k", ms=10)
+        for label, (x, y) in (points[k] if k < len(points) else ()):
+            ax.plot(x, y, "o", color="tab:red", ms=7)
+            ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6), color="tab:red")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        suffix = f" ({unit})" if unit else ""
+        ax.set_xlabel("x" + suffix)
+        ax.set_ylabel("y" + suffix)
+        ax.set_title(f"loop {names[k]}, from the origin", fontsize=10)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
     return fig
 
 
