@@ -230,20 +230,15 @@ def test_one_command_convention_on_the_site():
 
 
 #: the guides that are reference pages (tables of problems, of the matrix, of benchmarks), not studies
-REFERENCE_GUIDES = {"matrix.md", "problems.md", "performance.md"}
-
-
 def test_every_guide_is_an_executed_worked_study():
     # issue 42: each guide runs when the site is built (MyST-NB), with code whose output is on the page, at
     # least one figure drawn then, and links into the API reference
     missing = []
     for page in sorted((ROOT / "docs" / "guides").glob("*.md")):
-        if page.name in REFERENCE_GUIDES:
-            continue
         text = page.read_text()
         checks = {"executed": text.startswith("---\nfile_format: mystnb"),
                   "code": "```{code-cell} ipython3" in text,
-                  "figure": "\nfigure(" in text or "plt.show()" in text,
+                  "figure": re.search(r"^\s*(display\()?figure\(|plt\.show\(\)", text, re.M) is not None,
                   "API links": re.search(r"\{(func|class|mod|meth)\}`mechtol\.", text) is not None}
         missing += [f"{page.name}: no {what}" for what, ok in checks.items() if not ok]
     assert not missing, missing

@@ -8,6 +8,7 @@ fails the suite even where the site is built without execution.
 
 import re
 import shlex
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -57,13 +58,23 @@ def test_tutorial_runs_as_the_site_runs_it(tmp_path, monkeypatch, capsys, figure
                 fh.write(text)
             continue
         exec(compile(source, "tutorial", "exec"), {"sh": sh, "figure": figure, "mechtol": mechtol})
-    assert len(ran) == 7 and drawn == ["band.png"]
+    assert len(ran) == 8 and drawn == ["band.png", "crank_rocker.png"]
     assert (tmp_path / "report" / "report.html").exists()
     # the band the tutorial draws is the crank-rocker's error band (read back from the figure)
     (band_figure,) = [fig for fig, path in figures if path.name == "band.png"]
     band = mechtol.error_band(mechtol.sweep(mechtol.load(tmp_path / "crank_rocker.toml")))
     line = band_figure.axes[0].lines[0]
     assert np.allclose(line.get_xdata(), band.values) and np.allclose(line.get_ydata(), band.normal_error, rtol=1e-12)
+    # and the mechanism it draws from its joints is the drawing: at theta2 = 45 deg every joint where the
+    # file puts it (1e-9 cm: a solve from the drawing's own guesses), every joint and link named
+    (mechanism_figure,) = [fig for fig, path in figures if path.name == "crank_rocker.png"]
+    from mechtol.present.drawing import joint_positions
+
+    drawn_at = {n: j["at"] for n, j in tomllib.loads((tmp_path / "crank_rocker_joints.toml").read_text())["joints"].items()}
+    solved = joint_positions(mechtol.solve(mechtol.load(tmp_path / "crank_rocker_joints.toml")))
+    assert all(np.allclose(solved[n], xy, atol=1e-9) for n, xy in drawn_at.items())
+    names = {t.get_text() for t in mechanism_figure.axes[0].texts}
+    assert set(drawn_at) | {"crank", "coupler", "rocker"} <= names
 
 
 def test_the_page_shows_every_file_and_command_it_runs():

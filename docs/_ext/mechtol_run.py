@@ -36,10 +36,11 @@ def workdir() -> Path:
     return here
 
 
-def sh(command: str, *, show: int | tuple[int, int] | None = None) -> None:
+def sh(command: str, *, show: int | tuple[int, int] | None = None, status: int = 0) -> None:
     """Print ``$ command`` and run it (``mechtol ...`` through this interpreter); its output follows.
     ``show``: print only the first ``show`` lines of the output, or (first, last) of them, and say how
-    many were left out."""
+    many were left out. ``status``: the exit status the page expects (2 for a refusal it shows); any
+    other fails the build."""
     argv = shlex.split(command)
     if argv[0] != "mechtol":
         raise ValueError(f"the pages run mechtol's commands only, not {argv[0]!r}")
@@ -52,8 +53,10 @@ def sh(command: str, *, show: int | tuple[int, int] | None = None) -> None:
         cut = len(lines) - head - tail
         lines = lines[:head] + [f"... ({cut} more lines)"] + (lines[-tail:] if tail else [])
     print("\n".join(lines))
-    if run.returncode != 0:
-        raise RuntimeError(f"{command!r} exited with status {run.returncode}")
+    if run.returncode != status:
+        raise RuntimeError(f"{command!r} exited with status {run.returncode}, not {status}")
+    if status:
+        print(f"(exit status {status})")
 
 
 def figure(path: str, width: int = 720):

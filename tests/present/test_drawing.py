@@ -53,6 +53,23 @@ def test_a_joints_file_is_drawn_where_the_vector_loops_put_its_joints(problems):
         plots.close(fig)
 
 
+def test_a_slider_is_drawn_on_its_guide(problems):
+    # slider_crank_joints.toml: the block slides along 0 deg through S (its [joints] angle): the guide a
+    # dashed line through S along it, the slider a square at S
+    sol = mechtol.solve(mechtol.load(problems / "slider_crank_joints.toml"), at={"theta2": 150})
+    S = np.array(drawing.joint_positions(sol)["S"])
+    fig = drawing.mechanism(sol)
+    try:
+        dashed = [np.column_stack(line.get_data()) for line in fig.axes[0].get_lines() if line.get_linestyle() == "--"]
+        assert len(dashed) == 1
+        a, b = dashed[0]
+        assert np.allclose((a + b) / 2, S) and abs(a[1] - b[1]) < 1e-12 and b[0] > a[0]
+        squares = [line for line in fig.axes[0].get_lines() if line.get_marker() == "s"]
+        assert len(squares) == 1 and np.allclose(np.column_stack(squares[0].get_data())[0], S)
+    finally:
+        plots.close(fig)
+
+
 def test_vector_loops_are_drawn_one_panel_each_and_closed(problems):
     # a loop file does not say where its loops sit against each other: one panel per loop, each the loop's
     # vectors end to end from the origin, which at a solved position comes back to the origin (1e-12 cm)

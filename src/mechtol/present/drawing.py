@@ -114,7 +114,14 @@ def _joints(drawn, at, title, unit):
             order = np.argsort(np.arctan2(*(xy - centre).T[::-1]))
             bodies.append((link, [tuple(xy[k]) for k in order]))
     kinds = {n: j.kind for n, j in drawn.joints.items() if n in at}
-    return plots.linkage(bars, bodies=bodies,
+    xy = np.array(list(at.values()))
+    size = float(np.max(np.ptp(xy, axis=0))) if len(xy) > 1 else 1.0
+    guides = []                      # a slider on the ground: its guide, a line along its slide direction
+    for n, j in drawn.joints.items():
+        if n in at and j.kind in ("P", "RP") and GROUND in j.links and j.angle is not None:
+            u = 0.35 * size * np.array([np.cos(np.radians(j.angle)), np.sin(np.radians(j.angle))])
+            guides.append((tuple(np.array(at[n]) - u), tuple(np.array(at[n]) + u)))
+    return plots.linkage(bars, bodies=bodies, guides=guides,
                          pivots=[at[n] for n, j in drawn.joints.items() if GROUND in j.links and j.kind == "R" and n in at],
                          sliders=[at[n] for n, k in kinds.items() if k in ("P", "RP")],
                          points=[(n, at[n]) for n, k in kinds.items() if k == "point"],

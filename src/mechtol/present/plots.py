@@ -27,7 +27,8 @@ def close(fig) -> None:
     _pyplot().close(fig)
 
 
-def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit="", sliders=(), joints=()):
+def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit="", sliders=(), joints=(),
+            guides=()):
     """Draw a planar linkage.
 
     Parameters
@@ -50,6 +51,8 @@ def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit=
         Sliding joints, drawn as squares.
     joints : list of (label, (x, y))
         Joint names, written beside each joint.
+    guides : list of ((x0, y0), (x1, y1))
+        The ground's slide lines, dashed.
 
     Returns
     -------
@@ -57,6 +60,8 @@ def linkage(links, *, bodies=(), pivots=(), points=(), paths=(), title="", unit=
         The drawing.
     """
     fig, ax = _pyplot().subplots(figsize=(7, 5.5))
+    for (x0, y0), (x1, y1) in guides:
+        ax.plot([x0, x1], [y0, y1], "--", color="0.55", lw=1.2, zorder=0)
     for label, xs, ys, *style in paths:
         ax.plot(xs, ys, **{"ls": "-", "color": "0.6", "lw": 1.2, **(style[0] if style else {})}, label=label)
     for label, poly in bodies:
