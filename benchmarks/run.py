@@ -41,6 +41,7 @@ from scipy.optimize import fsolve
 
 import chain
 import mechtol
+from closed_form import closed_form
 import stewart
 from mechtol import check_band, error_band, monte_carlo, optimize, sensitivity_along, vertices
 from mechtol.analysis.montecarlo import sample
@@ -70,28 +71,6 @@ def coupler(p, u):
     th2, th3 = u[0], u[1]
     return np.array([r2 * np.cos(th2) + a3 * np.cos(th3) - b3 * np.sin(th3),
                      r2 * np.sin(th2) + a3 * np.sin(th3) + b3 * np.cos(th3)])
-
-
-def _circles(cx, cy, R1, dx, dy, R2, side):
-    """Vectorised circle intersection: centres (cx, cy) and (dx, dy); side picks the point."""
-    ex, ey = dx - cx, dy - cy
-    d = np.hypot(ex, ey)
-    a = (R1**2 - R2**2 + d**2) / (2 * d)
-    h = np.sqrt(R1**2 - a**2)
-    ex, ey = ex / d, ey / d
-    return cx + a * ex - side * h * ey, cy + a * ey + side * h * ex
-
-
-def closed_form(X, theta6, sides):
-    """The mechanism assembled by circle intersections, all samples at once (numpy)."""
-    r1, r2, r3, r4, r5, r6, r7, r8, a3, b3 = X
-    Cx, Cy = -r5 + r6 * math.cos(theta6), r6 * math.sin(theta6)
-    Dx, Dy = _circles(0.0, 0.0, r8, Cx, Cy, r7, sides[0])
-    th2 = np.arctan2(Dy, Dx)
-    Ax, Ay = r2 * np.cos(th2), r2 * np.sin(th2)
-    Bx, By = _circles(Ax, Ay, r3, r1, 0.0, r4, sides[1])
-    th3 = np.arctan2(By - Ay, Bx - Ax)
-    return np.array([Ax + a3 * np.cos(th3) - b3 * np.sin(th3), Ay + a3 * np.sin(th3) + b3 * np.cos(th3)])
 
 
 def best_of(fn, repeat=3):
@@ -142,7 +121,7 @@ if __name__ == "__main__":
 CLOSED_FORM_SCRIPT = """
 import math, sys, numpy as np
 sys.path.insert(0, {here!r})
-from run import closed_form
+from closed_form import closed_form
 N, theta6, rng = {samples}, math.radians(120), np.random.default_rng(1)
 nominal = np.array([2.2735, 4.0, 8.0, 8.7614, 2.6096, 0.5, 3.4168, 1.818, 9.4528, 0.7887])
 sides = {sides}
@@ -193,8 +172,16 @@ def pairs(a, b, n=5):
     return float(np.median(np.array(ta) / np.array(tb))), float(np.median(ta)), float(np.median(tb))
 
 
+#: whole processes run as an installed mechtol does: with Python's bytecode cache (pip writes it as it
+#: installs). A machine that sets PYTHONDONTWRITEBYTECODE (this project's does) would otherwise compile
+#: mechtol's sources at every start, some 0.4 s that no user's command pays
+PROCESS_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _command(cmd):
-    return lambda: subprocess.run(cmd, check=True, capture_output=True)
+    """A whole command as a callable, run once first (its bytecode written, its compiled step cached)."""
+    subprocess.run(cmd, check=True, capture_output=True, env=PROCESS_ENV)
+    return lambda: subprocess.run(cmd, check=True, capture_output=True, env=PROCESS_ENV)
 
 
 #: the closed form over the sweep's cycle as a process: draws, solves at every position, the std
@@ -202,7 +189,7 @@ def _command(cmd):
 CYCLE_SCRIPT = """
 import math, sys, numpy as np
 sys.path.insert(0, {here!r})
-from run import closed_form
+from closed_form import closed_form
 N, rng = {samples}, np.random.default_rng(3)
 nominal = np.array([2.2735, 4.0, 8.0, 8.7614, 2.6096, 0.5, 3.4168, 1.818, 9.4528, 0.7887])
 X = np.repeat(nominal[:, None], N, axis=1)
@@ -290,7 +277,8 @@ def main(argv=None):
     print(f"mechtol {mechtol.__version__}, Python {platform.python_version()}, {platform.machine()}, "
           f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
     print(cpu_line())
-    print("targets: each a ratio of A against B, alternated (A B A B ...), the median of the pairs")
+    print("targets: each a ratio of A against B, alternated (A B A B ...), the median of the pairs; whole processes "
+          "with Python's bytecode cache, as installed, each run once before")
     rows = targets()
     w = max(len(r[0]) for r in rows)
     for name, ratio, target, note in rows:

@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import casadi
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import ArgumentError, ConvergenceError
 from ..solver.newton import RTOL, checkpoint
@@ -505,6 +504,7 @@ class _Tracer:
             def mu(s):
                 return at(s).w[idx] if s > 0 else p.w[idx]
             try:
+                from scipy.optimize import brentq      # here: scipy.optimize takes a quarter of a second to import
                 s_star = brentq(mu, 0.0, ds, xtol=xtol, rtol=4 * np.finfo(float).eps) if mu(0.0) * mu(ds) < 0 else ds
             except (ValueError, ConvergenceError):
                 s_star = ds
@@ -534,6 +534,7 @@ class _Tracer:
             def tl(s):
                 return at(s).t[-1] if s > 0 else p.t[-1]
             try:
+                from scipy.optimize import brentq      # here: scipy.optimize takes a quarter of a second to import
                 s_star = brentq(tl, 0.0, ds, xtol=xtol) if tl(0.0) * tl(ds) < 0 else ds
             except (ValueError, ConvergenceError):
                 s_star = ds

@@ -54,7 +54,7 @@ from dataclasses import dataclass, field
 
 import casadi
 import numpy as np
-from scipy import integrate, special
+from scipy import special
 
 from .. import solver_options
 from ..errors import ArgumentError, MechtolError, SolveError
@@ -344,6 +344,8 @@ def _orthant2(a: float, b: float, rho: float) -> float:
     if rho < -1 + 1e-12:
         return max(0.0, float(special.ndtr(-a) - special.ndtr(b)))
     s = math.sqrt(1 - rho * rho)
+    from scipy import integrate       # here: with scipy.optimize and scipy.sparse, a quarter of a second of import
+
     value, _ = integrate.quad(lambda x: math.exp(-0.5 * x * x) * special.ndtr((rho * x - b) / s), a, math.inf,
                               epsabs=0.0, epsrel=1e-11, limit=200)
     return value / math.sqrt(2 * math.pi)
@@ -358,6 +360,8 @@ def _orthant3(betas, R) -> float | None:
     if s2 < 1e-6 or s3 < 1e-6:
         return None
     rho = max(-1.0, min(1.0, (r23 - r12 * r13) / (s2 * s3)))
+    from scipy import integrate
+
     value, _ = integrate.quad(lambda x: math.exp(-0.5 * x * x) * _orthant2((b - r12 * x) / s2, (c - r13 * x) / s3, rho),
                               a, math.inf, epsabs=0.0, epsrel=1e-10, limit=200)
     return value / math.sqrt(2 * math.pi)

@@ -56,7 +56,6 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import ArgumentError, ConvergenceError
 from ..solver.assembly import solve
@@ -461,6 +460,7 @@ def _quantities(tr: _Tracer, followed, transitions, principal, model, input, for
         def slope_at(l):
             return sens.force_at(state(l), l)[3]
         if seq[a][3] == seq[b][3] == seg and slope_at(lo_) * slope_at(hi_) < 0:
+            from scipy.optimize import brentq      # here: scipy.optimize takes a quarter of a second to import
             l = brentq(slope_at, lo_, hi_, xtol=tr.opt["locate"] * tr.span, rtol=4 * np.finfo(float).eps)
             U = state(l)
             dF, dl = sens.extremum(U, l)
@@ -493,6 +493,7 @@ def _quantities(tr: _Tracer, followed, transitions, principal, model, input, for
                     if U1 is None:
                         raise ConvergenceError(f"no state at {input} = {l:.6g} while locating the zero")
                     return tr.evaluate(U1, l)[3] / g.ys
+                from scipy.optimize import brentq      # here: scipy.optimize takes a quarter of a second to import
                 l = brentq(force_at, a[0], b[0], xtol=tr.opt["locate"] * tr.span, rtol=4 * np.finfo(float).eps)
                 U = tr.natural(_interpolate(branch, l), l)
                 if tr.point(U, l).negative == 0:

@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import ArgumentError, ConvergenceError, MechtolError
 from ..solver.assembly import solve
@@ -285,6 +284,7 @@ class _Plan:
                     if U1 is None:
                         raise ConvergenceError("no state while locating the zero")
                     return tr.evaluate(U1, l)[3] / g.ys
+                from scipy.optimize import brentq      # here: scipy.optimize takes a quarter of a second to import
                 d2 = brentq(force, a[0], b[0], xtol=DEFAULTS["locate"] * tr.span)
                 break
         grid = np.array([F for curve in curves for _, F, _ in curve])
@@ -312,6 +312,7 @@ class _Plan:
             return sens.force_at(state(l) if l != lam else U, l)[3]
         if slope(a[0]) * slope(b[0]) >= 0:
             return F
+        from scipy.optimize import brentq      # here: scipy.optimize takes a quarter of a second to import
         l = brentq(slope, a[0], b[0], xtol=DEFAULTS["locate"] * tr.span)
         return tr.evaluate(state(l), l)[3] / tr.g.ys
 

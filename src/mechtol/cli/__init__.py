@@ -32,13 +32,29 @@ COMMANDS = ("solve", "sensitivity", "analyze", "sweep", "allocate", "design", "r
             "imports", "fit")
 
 
-def _commands() -> list:
+def _commands(names=COMMANDS) -> list:
     import importlib
 
-    return [importlib.import_module(f".{name}", __name__) for name in COMMANDS]
+    return [importlib.import_module(f".{name}", __name__) for name in names]
 
 
-def _parser() -> argparse.ArgumentParser:
+def _wanted(argv: list[str] | None) -> tuple[str, ...]:
+    """The subcommands a command line needs parsed: the one it names (a run imports what that command
+    uses, not what the ten others do: a third of a second of start-up), none for ``--version``, every
+    one for ``--help``, no command or a misspelt one (argparse lists them)."""
+    if argv is None:
+        return COMMANDS
+    for arg in argv:
+        if arg in ("--debug", "--quiet"):           # the global flags: no values
+            continue
+        if arg == "--version":
+            return ()
+        return (arg,) if arg in COMMANDS else COMMANDS
+    return COMMANDS
+
+
+def _parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The command line's parser, with the subcommands ``argv`` needs (every one without it)."""
     parser = argparse.ArgumentParser(
         prog="mechtol",
         description="Tolerance analysis of mechanisms: how manufacturing variation moves "
@@ -48,7 +64,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mechtol {__version__}")
     _global_flags(parser, default=False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for command in _commands():
+    for command in _commands(_wanted(argv)):
         command.add_parser(sub)
     for subparser in sub.choices.values():  # accepted after the command too
         _global_flags(subparser, default=argparse.SUPPRESS)
@@ -209,7 +225,7 @@ def _deliver_held_interrupts() -> None:
 def _main(argv: list[str] | None) -> int:
     if argv is None:
         _as_the_reference(sys.argv[1:])
-    parser = _parser()
+    parser = _parser(sys.argv[1:] if argv is None else argv)
     _keep_freed_memory()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.ERROR if args.quiet else logging.WARNING,

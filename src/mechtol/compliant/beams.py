@@ -39,7 +39,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special
+from scipy import special
 
 from ..errors import ArgumentError, MechtolError
 from ..tables import summarized
@@ -66,6 +66,8 @@ def _tip_angle(residual, what: str) -> float:
     lo, hi = 1e-10, THETA0_MAX
     if residual(lo) > 0 or residual(hi) < 0:
         raise MechtolError(f"{what} is outside what an end-loaded cantilever can reach")
+    from scipy import optimize       # on first use: a quarter of a second of import
+
     return optimize.brentq(residual, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
 
 
@@ -245,6 +247,8 @@ def linear_limit(tolerance: float = 0.01, x_max: float = 0.75) -> float:
         return abs(linear_load(x, 1.0, 1.0) / c.load - 1.0) - tolerance
     if excess(x_max) < 0:
         return x_max
+    from scipy import optimize
+
     return optimize.brentq(excess, 1e-6, x_max, xtol=1e-12)
 
 

@@ -46,7 +46,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ..errors import ArgumentError, MechtolError
 from ..model import prbm_fits
@@ -137,6 +136,7 @@ def fit_fixed_pinned(max_tip_angle_deg: float = 77.0, num: int = 200) -> tuple[f
         # distance of the exact tip from the circle of radius g about (1 - g, 0)
         return np.sum((np.hypot(x - (1 - g), y) - g) ** 2)
 
+    from scipy.optimize import minimize_scalar      # here: scipy.optimize takes a quarter of a second to import
     g = float(minimize_scalar(misfit, bounds=(0.7, 0.95), method="bounded",
                               options={"xatol": 1e-10}).x)
     big_theta = np.arctan2(y, x - (1 - g))
@@ -203,6 +203,7 @@ def _best(objective, lo=0.6, hi=0.99, step=0.0025) -> float:
     grid = np.arange(lo, hi + step / 2, step)
     k = int(np.argmin([objective(g) for g in grid]))
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    from scipy.optimize import minimize_scalar      # here: scipy.optimize takes a quarter of a second to import
     return float(minimize_scalar(objective, bounds=(a, b), method="bounded", options={"xatol": 1e-8}).x)
 
 
@@ -249,6 +250,7 @@ def fit_load_ratio(n: float) -> LoadRatioFit:
         worst = [float(_prb(g, tips)[1].max()) if e else np.inf for g, e in zip(grid, ends)]
         k = int(np.argmin(worst))
         lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        from scipy.optimize import minimize_scalar      # here: scipy.optimize takes a quarter of a second to import
         gamma = float(minimize_scalar(lambda g: _prb(g, tips)[1].max(), bounds=(lo, hi), method="bounded",
                                       options={"xatol": 1e-8}).x)
     else:
