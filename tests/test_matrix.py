@@ -365,8 +365,9 @@ def check_lockup(kind, tmp):
 def check_allocation(kind, tmp):
     model = model_of(kind, tmp)
     # a kind may need the re-allocation that mends a first-order answer the nonlinear check refutes
-    # (matrix.toml says why, per kind)
-    a = mechtol.allocate(model, iterations=KINDS[kind].get("allocation_iterations"))
+    # (matrix.toml says why, per kind); its own check at the second way's size (4,000 samples at 3
+    # positions): at its default 20,000 at 10 the dynamic slider-crank's cell took 25 s of the suite
+    a = mechtol.allocate(model, iterations=KINDS[kind].get("allocation_iterations"), samples=4000, positions=3)
     for name, spec in a.specs.items():
         assert spec.met, name
     # the second way: Monte Carlo through the nonlinear equations at the allocated tolerances
