@@ -133,3 +133,25 @@ def test_the_cli_runs_on_an_unusable_cache(problems):
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["mc"]["solved"] == 4000
     assert "cannot be used" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_compile_cut_short_leaves_nothing_running_that_writes(tmp_path):
+    # a Ctrl-C during the first compile (the interrupt test at 0.7 s, once start-up got faster) killed the
+    # compiler driver alone; its linker ran on and wrote the library's temporary file after it had been
+    # removed. A stand-in driver whose child writes 0.4 s after it starts, cut short at 0.3 s (the timeout's way out
+    # is the interrupt's): nothing may be written afterwards
+    import subprocess
+    import sys
+    import time
+
+    from mechtol.solver.kernels import _compile
+
+    late = tmp_path / "late.tmp"
+    child = f"import time; time.sleep(0.4); open({str(late)!r}, 'w').write('x')"
+    driver = f"import subprocess, sys, time; subprocess.Popen([sys.executable, '-c', {child!r}]); time.sleep(30)"
+    start = time.monotonic()
+    with pytest.raises(subprocess.TimeoutExpired):
+        _compile([sys.executable, "-c", driver], timeout=0.3)
+    assert time.monotonic() - start < 5
+    time.sleep(1.0)                                   # well past the child's write
+    assert not late.exists()

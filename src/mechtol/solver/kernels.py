@@ -38,8 +38,10 @@ import logging
 import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi
@@ -228,8 +230,7 @@ def cached_library(name: str, source: bytes, flags: tuple, libs: tuple = ("-lm",
         partial = folder / f".{library.name}.{os.getpid()}.tmp"
         part_sum = folder / f".{checksum.name}.{os.getpid()}.tmp"
         try:
-            subprocess.run([cc, *flags, "-o", str(partial), str(src), *libs], check=True, capture_output=True,
-                           timeout=600)
+            _compile([cc, *flags, "-o", str(partial), str(src), *libs])
             part_sum.write_text(_digest(partial))
             os.replace(partial, library)        # atomic: another process may be writing the same
             os.replace(part_sum, checksum)
@@ -240,6 +241,32 @@ def cached_library(name: str, source: bytes, flags: tuple, libs: tuple = ("-lm",
             partial.unlink(missing_ok=True)
             part_sum.unlink(missing_ok=True)
     return library
+
+
+def _compile(argv: list[str], timeout: float = 600) -> None:
+    """Run the compiler in a process group of its own; on any way out but its end (a Ctrl-C, the
+    timeout) the whole group is killed and gone before the caller removes the partial library. Killing
+    the compiler driver alone (as subprocess.run does) left its linker running, which wrote the
+    library's temporary file again after it had been removed."""
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except BaseException:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        proc.wait()
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:        # the driver's children too (reparented, killed with it)
+            try:
+                os.killpg(proc.pid, 0)
+            except (ProcessLookupError, PermissionError):
+                break
+            time.sleep(0.01)
+        raise
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, argv, stderr=err)
 
 
 def vector_source(step: casadi.Function, name: str = "mechtol_step") -> bytes | None:
