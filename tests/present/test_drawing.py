@@ -101,6 +101,18 @@ def test_a_frame_is_drawn_undeformed_and_deformed(problems):
         plots.close(fig)
 
 
+def test_a_frame_compiled_twice_is_drawn_from_each_solution_s_own_graph(problems):
+    # a model's copy shares its frame: the copy's compile builds the frame's graph again with the
+    # copy's symbols, and the first solution's nodes must still come from the first graph
+    model = mechtol.load(problems / "fixed_guided.toml")
+    first = mechtol.solve(model)
+    second = mechtol.solve(model.copy())
+    assert second.model.frame is first.model.frame and second.compiled is not first.compiled
+    a, b = (s.model.frame.nodes_xy(s) for s in (first, second))
+    for one, other in zip(a[:2], b[:2]):
+        assert np.allclose(one, other, rtol=0, atol=1e-12)     # the same frame, solved the same
+
+
 @pytest.mark.parametrize("name, words", [("ishigami.toml", "an explicit formula"), ("stewart.toml", "spatial loops")])
 def test_nothing_to_draw_is_said(problems, name, words):
     sol = mechtol.solve(mechtol.load(problems / name))

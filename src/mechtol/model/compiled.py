@@ -361,6 +361,12 @@ class CompiledModel:
             out.append(np.vstack([np.zeros(2), np.cumsum(v, axis=0)]))
         return out
 
+    @property
+    def scope(self):
+        """The names of this graph (parameters, inputs, unknowns, derived expressions) as its own
+        symbols: a callable ``scope(name)``, for drawing what the equations were built from."""
+        return self._lookup
+
     def memo(self, key: Hashable, build: Callable[[], object]):
         """The object kept under ``key``, built by ``build()`` the first time it is asked for.
 

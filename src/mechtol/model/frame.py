@@ -136,13 +136,6 @@ class Frame:
         self._aliases: list[tuple[str, str, float, str | None]] = []
         self._built = False
 
-    def __getstate__(self):
-        """Pickled without the graph's symbols (CasADi's SX do not pickle): compiling the model where
-        it is unpickled (a Dask worker) builds them again."""
-        state = dict(self.__dict__)
-        state.pop("_geometry", None)
-        return state
-
     def point(self, name: str, x, y) -> None:
         """A keypoint at (x, y): expressions (strings) or numbers."""
         if name in self.points:
@@ -305,7 +298,9 @@ class Frame:
                 if c not in prescribed:
                     yield k, node, c
 
-    def _graph(self, lookup, nodes, elements):
+    def _nodal(self, lookup, nodes):
+        """Each node's undeformed (x, y) and its (u, v, r), as expressions of the graph ``lookup`` names
+        (a compile's own symbols: the same frame compiled twice has two sets)."""
         def expr(text):
             return parse(text, lookup)
 
@@ -325,6 +320,13 @@ class Frame:
             prescribed = self._prescribed(node)
             disp.append([expr(prescribed[c]) if c in prescribed else lookup(self._dof_name(node, c))
                          for c in range(3)])
+        return xy, disp
+
+    def _graph(self, lookup, nodes, elements):
+        def expr(text):
+            return parse(text, lookup)
+
+        xy, disp = self._nodal(lookup, nodes)
         f_int = [[casadi.SX(0)] * 3 for _ in nodes]
         sections = [None if ln.rigid else (expr(ln.E), expr(ln.A), expr(ln.I)) for ln in self.lines]
         constraints = {}
@@ -357,7 +359,6 @@ class Frame:
             k = nodes.index(("point", p))
             for c, text in comps.items():
                 f_ext[k][c] = expr(text)
-        self._geometry = (xy, disp)     # for drawing: nodes_xy()
         equations = {}
         for k, node, c in self._free_dofs(nodes):     # the same order as the unknowns
             equations[f"eq_{self._dof_name(node, c)}"] = f_int[k][c] - f_ext[k][c]
@@ -420,14 +421,16 @@ class Frame:
 
         Evaluated from the same graph the model was compiled from (for drawing, thesis Figure 5.5).
         """
+        c = solution.compiled
+        nodes, elements = self._mesh()
+
         def build():
-            xy, disp = self._geometry
+            # from the solution's own compile: the frame's last compile may be another model's
+            xy, disp = self._nodal(c.scope, nodes)
             initial = casadi.vertcat(*[casadi.vertcat(x, y) for x, y in xy])
             moved = casadi.vertcat(*[casadi.vertcat(x + d[0], y + d[1]) for (x, y), d in zip(xy, disp)])
             return casadi.Function("geometry", [c.X, c.U, c.q], [initial, moved])
 
-        c = solution.compiled
         initial, moved = (np.array(v, dtype=float).reshape(-1, 2)
                           for v in c.memo("geometry", build)(solution.X, solution.U, solution.q))
-        _, elements = self._mesh()
         return initial, moved, [(a, b) for _, a, b in elements]
