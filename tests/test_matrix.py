@@ -487,6 +487,39 @@ def _flat(tree, prefix=""):
     return {prefix: tree}
 
 
+def check_draw(kind, tmp):
+    import numpy as np
+
+    from mechtol.present import plots
+    from mechtol.present.drawing import mechanism
+
+    sol = solved(kind, tmp)
+    fig = mechanism(sol)
+    try:
+        lines = [np.column_stack(line.get_data()) for ax in fig.axes for line in ax.get_lines()]
+        drawn = np.concatenate(lines)
+
+        def on_drawing(points):
+            points = np.atleast_2d(np.asarray(points, dtype=float))
+            size = max(float(np.ptp(drawn, axis=0).max()), 1.0)
+            return np.min(np.linalg.norm(drawn[None] - points[:, None], axis=2), axis=1).max() <= 1e-9 * size
+
+        model = sol.model
+        if getattr(model, "derivation", None) is not None:     # every joint where the solution puts it
+            joints = [(sol.outputs[f"{j}.x"], sol.outputs[f"{j}.y"]) for j in model.derivation.joints
+                      if f"{j}.x" in sol.outputs]
+            assert joints and on_drawing(joints)
+        elif model.frame is not None:                          # the deformed nodes
+            assert on_drawing(model.frame.nodes_xy(sol)[1])
+        else:                                                  # each loop's vectors end to end come back
+            panels = [ax for ax in fig.axes if ax.get_visible()]
+            for ax in panels:
+                chain = np.column_stack(ax.get_lines()[0].get_data())
+                assert np.allclose(chain[-1], chain[0], atol=1e-9 * max(np.ptp(chain, axis=0).max(), 1.0))
+    finally:
+        plots.close(fig)
+
+
 def check_report(kind, tmp):
     path = problem_file(kind, tmp)
     out = Path(tmp) / f"report_{kind}"
