@@ -1,6 +1,13 @@
+import os
 from pathlib import Path
 
-import pytest
+# the tests run on two workers (pytest-xdist, pyproject's addopts): each numpy in its own process takes
+# one BLAS thread, not two that spin against the other worker's on a two-core machine (set before any
+# test module imports numpy; a test's own subprocesses inherit it)
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 from hypothesis import settings
 
 # every random generator is seeded: hypothesis draws the same examples on every run
@@ -15,7 +22,16 @@ def pytest_addoption(parser):
     parser.addoption("--run-heavy", action="store_true", help="also run the tests marked heavy")
 
 
+#: modules whose module-scoped fixture is costly (the site's build, the snap study): under pytest-xdist
+#: their tests share one worker (--dist loadgroup), so the fixture is built once
+ONE_WORKER = ("test_site.py", "test_reproduce_snap.py", "test_snap_benchmark.py", "test_reproduce_frames.py")
+
+
 def pytest_collection_modifyitems(config, items):
+    if config.pluginmanager.hasplugin("xdist"):
+        for item in items:
+            if item.path.name in ONE_WORKER:
+                item.add_marker(pytest.mark.xdist_group(item.path.stem))
     if config.getoption("--run-heavy"):
         return
     skip = pytest.mark.skip(reason="heavy: run with --run-heavy")
