@@ -352,9 +352,16 @@ def check_limit(kind, tmp):
 def check_lockup(kind, tmp):
     model = model_of(kind, tmp)
     sw = sweep_of(kind, tmp)
-    r = mechtol.lockup(sw, samples=500, seed=5)
+    last = len(sw.values) - 1
+    r = mechtol.lockup(sw, samples=500, seed=5, monte_carlo_at=[last, 0])
     lo, hi = r.monte_carlo_ci
     assert 0 <= lo <= r.monte_carlo <= hi <= 1
+    # the statistics it keeps at chosen positions (the sweep command's check, from the same solves) are
+    # monte_carlo's there, a separate draw and solve, to the bit
+    for k, run in zip([last, 0], r.runs):
+        alone = mechtol.monte_carlo(sw.solution(k), samples=500, seed=5)
+        assert run.failed == alone.failed and np.array_equal(run.mean, alone.mean, equal_nan=True)
+        assert np.array_equal(run.covariance, alone.covariance, equal_nan=True)
     brute = _brute(model, sw, sample(model, 500, 5), failed_only=True)
     # lockup solves the grid and positions refined between: at least the grid's failures
     assert r.locked >= int(brute.sum())

@@ -122,9 +122,48 @@ def test_monte_carlo_along_a_sweep_is_the_positions_own(fig41):
     cycle = mechtol.sweep(model, "theta6", [10, 130, 250])
     runs = monte_carlo_along(cycle, samples=9000, seed=7)
     for j, run in enumerate(runs):
-        alone = mechtol.monte_carlo(cycle.solution(j), samples=9000, seed=(7, j))
+        # every position solves the same samples (common random numbers): the position's own run, seed 7
+        alone = mechtol.monte_carlo(cycle.solution(j), samples=9000, seed=7)
         assert np.array_equal(run.mean, alone.mean) and np.array_equal(run.covariance, alone.covariance)
         assert run.inside == alone.inside
+
+
+def _short_coupler():
+    """A slider-crank whose coupler (29.9 +-0.3) barely reaches its slider line at 262 deg: about 17 % of
+    its builds cannot assemble there (the lock-up docstring's example), none at 200 deg."""
+    m = mechtol.Model("short coupler")
+    m.parameter("r2", 20.0, tol=0.1)
+    m.parameter("r3", 29.9, tol=0.3)
+    m.parameter("e", 10.0)
+    m.input("theta2", 200, unit="deg")
+    m.unknown("theta3", 40, unit="deg")
+    m.unknown("x", 5)
+    m.loop(["r2 @ theta2", "r3 @ theta3", "-x @ 0", "-e @ 90deg"])
+    m.output("x", expr="x")
+    return m
+
+
+def test_the_lockup_s_grid_gives_the_check_s_monte_carlo_to_the_bit():
+    # the sweep command's one pass: the lock-up solves every sample at every position, and keeps the
+    # statistics at the check's positions; they are monte_carlo's at each position (a separate code path:
+    # its own draw, its own stacked solves), failures and retries included
+    cycle = mechtol.sweep(_short_coupler(), "theta2", [200, 230, 250, 262])
+    locked = mechtol.lockup(cycle, samples=12_000, seed=4, monte_carlo_at=[0, 3, 2])
+    assert locked.locked > 1000                        # the check's last position fails many samples
+    for k, run in zip([0, 3, 2], locked.runs):
+        alone = mechtol.monte_carlo(cycle.solution(k), samples=12_000, seed=4)
+        assert run.failed == alone.failed and run.recovered == alone.recovered and run.solved == alone.solved
+        assert np.array_equal(run.mean, alone.mean) and np.array_equal(run.covariance, alone.covariance)
+        assert run.inside == alone.inside
+    assert sum(locked.runs[1].failed.values()) > 1000
+    band = mechtol.error_band(cycle, outputs=["x"])
+    a = mechtol.check_band(band, [0, 3, 2], samples=12_000, seed=4)
+    b = mechtol.check_band(band, [0, 3, 2], samples=12_000, seed=4, runs=locked.runs)
+    assert np.array_equal(a.normal_error, b.normal_error) and a.failed == b.failed
+    with pytest.raises(mechtol.ArgumentError, match="runs must be the Monte Carlo at the 3 positions"):
+        mechtol.check_band(band, [0, 3, 2], samples=12_000, seed=5, runs=locked.runs)
+    with pytest.raises(mechtol.ArgumentError, match="monte_carlo_at"):
+        mechtol.lockup(cycle, samples=100, seed=4, monte_carlo_at=[4])
 
 
 def test_monte_carlo_along_on_dask_is_the_local_run(fig41):

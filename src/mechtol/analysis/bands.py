@@ -356,14 +356,15 @@ class BandCheck:
 
 
 def check_band(band: Band, *args, positions: Sequence[int] | None = None, samples: int = 20_000,
-               seed: int = 0, model: Model | None = None, **mc_options) -> BandCheck:
+               seed: int = 0, model: Model | None = None, runs: Sequence | None = None,
+               **mc_options) -> BandCheck:
     """Monte Carlo check of a band at chosen positions, through the nonlinear equations.
 
     ``check_band(band, positions)``: at each chosen position (indices into the band) ``samples``
     parameter sets are solved with the full nonlinear equations, and the standard deviation of
     their deviation along the band's own path normal, times the band's sigma level, is set
-    beside the DLM's ``normal_error`` there. The j-th of ``positions`` is seeded (seed, j). All
-    positions are solved in the same batched calls
+    beside the DLM's ``normal_error`` there. Every position solves the same parameter sets (the
+    same builds through the cycle), seeded ``seed``. All positions are solved in the same batched calls
     (:func:`mechtol.analysis.montecarlo.monte_carlo_along`; ``mc_options``: backend, progress ...).
     The first API's ``check_band(model, band, positions)`` is accepted too: then the model's tolerances
     are checked at the band's positions.
@@ -384,6 +385,9 @@ def check_band(band: Band, *args, positions: Sequence[int] | None = None, sample
     model : Model, optional
         A model with the band's parameters, inputs and unknowns (a copy with other tolerances,
         say) whose tolerances are checked at the band's positions; default the band's own.
+    runs : sequence of MonteCarlo, optional
+        The Monte Carlo already run at ``positions`` with these ``samples`` and ``seed`` (the
+        ``runs`` of :func:`mechtol.lockup` with ``monte_carlo_at=positions``): used, not solved again.
     **mc_options
         Passed on to :func:`~mechtol.analysis.montecarlo.monte_carlo_along`: ``levels``,
         ``retry``, ``progress``, ``backend``, ``scheduler``, ``sampling`` ...
@@ -400,7 +404,8 @@ def check_band(band: Band, *args, positions: Sequence[int] | None = None, sample
     ArgumentError
         The arguments are not a band and its positions; ``samples`` is not a positive integer;
         an unknown ``sampling`` design; ``model`` names other parameters, inputs or unknowns
-        than the band's.
+        than the band's; ``runs`` that are not of ``positions``, ``samples`` and ``seed``, or given
+        with ``model``.
 
     Notes
     -----
@@ -437,9 +442,16 @@ def check_band(band: Band, *args, positions: Sequence[int] | None = None, sample
     positions = np.asarray(positions, dtype=int)
     cycle = band.sweep if model is None else rebind(band.sweep, model)
     idx = [cycle.model.compiled.index("outputs", o) for o in band.outputs]
-    # every position's samples in the same batched calls (and, on Dask, spread over the workers)
-    runs = monte_carlo_along(cycle, positions, samples=samples, seed=seed, ellipse_outputs=band.outputs,
-                             **mc_options)
+    if runs is not None:
+        runs = list(runs)
+        if model is not None or len(runs) != len(positions) \
+                or any(mc.samples != samples or mc.seed != seed for mc in runs):
+            raise ArgumentError(f"check_band: runs must be the Monte Carlo at the {len(positions)} positions "
+                                f"with samples={samples} and seed={seed!r} (lockup's monte_carlo_at), of the "
+                                "band's own model")
+    else:       # every position's samples in the same batched calls (and, on Dask, spread over the workers)
+        runs = monte_carlo_along(cycle, positions, samples=samples, seed=seed, ellipse_outputs=band.outputs,
+                                 **mc_options)
     errors, stderr = [], []
     for k, mc in zip(positions, runs):
         C = mc.covariance[np.ix_(idx, idx)]

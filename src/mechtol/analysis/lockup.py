@@ -52,7 +52,7 @@ P = Phi(-2.5) = 0.621 %.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import casadi
@@ -65,7 +65,7 @@ from ..solver.assembly import Sweep, solve, sweep
 from ..solver.batch import OK, STATUS, Reference
 from ..solver.newton import linearize
 from ..tables import html_table, summarized
-from .montecarlo import sample, solve_grid
+from .montecarlo import GridRuns, sample, solve_grid
 
 __all__ = ["Lockup", "lockup", "Closures", "closures", "REFINE"]
 
@@ -230,6 +230,8 @@ class Lockup:
         Per position, the samples that fail there (internal: :meth:`including` adds to it).
     kind : ndarray, optional
         Per sample, the status of its first failure (0: it runs the whole sweep).
+    runs : tuple of MonteCarlo, optional
+        The Monte Carlo at :func:`lockup`'s ``monte_carlo_at`` positions, from the same solves.
 
     Examples
     --------
@@ -267,6 +269,7 @@ class Lockup:
     notes: tuple = ()
     failures: np.ndarray = field(default=None, repr=False)  # per position: the samples that fail there
     kind: np.ndarray = field(default=None, repr=False)      # per sample: status of its first failure, 0: ok
+    runs: tuple = field(default=(), repr=False)     # the Monte Carlo at lockup's monte_carlo_at positions
 
     def including(self, more: dict) -> Lockup:
         """This result with more failures (``{sample index: (status, position value)}``, found between
@@ -294,7 +297,8 @@ class Lockup:
 
 
 def lockup(positions: Sweep, *, samples: int, seed: int | tuple = 0,
-           progress: Callable[[int, int, int], None] | None = None) -> Lockup:
+           progress: Callable[[int, int, int], None] | None = None, monte_carlo_at: Sequence[int] = (),
+           ellipse_outputs: Sequence[str] | None = None) -> Lockup:
     """The share of builds that cannot run the whole sweep: by Monte Carlo and to first order.
 
     Parameters
@@ -307,6 +311,13 @@ def lockup(positions: Sweep, *, samples: int, seed: int | tuple = 0,
         The samples' seed: the same as :func:`mechtol.cycle_reliability`'s with the same seed.
     progress : callable, optional
         ``progress(done, total, failed)`` over the sample-positions.
+    monte_carlo_at : sequence of int, default ()
+        Positions (indices into the sweep) at which to keep the Monte Carlo statistics of the samples
+        solved there, in ``runs``: the numbers of
+        :func:`~mechtol.analysis.montecarlo.monte_carlo_along` there, from the same solves
+        (:func:`mechtol.check_band` takes them as ``runs``).
+    ellipse_outputs : sequence of str, optional
+        The outputs whose contour those statistics count (the model's default outputs).
 
     Returns
     -------
@@ -314,12 +325,13 @@ def lockup(positions: Sweep, *, samples: int, seed: int | tuple = 0,
         ``monte_carlo`` with ``monte_carlo_ci`` and ``counts`` by kind; ``worst_position`` where
         most locking samples cannot assemble; ``first_order`` (None where the mechanism is not a chain
         of dyads, the reason in ``notes``) with the nominal's smallest ``slack``, its
-        ``slack_position`` and ``slack_sigma``.
+        ``slack_position`` and ``slack_sigma``; ``runs`` the Monte Carlo at ``monte_carlo_at``.
 
     Raises
     ------
     ArgumentError
-        ``positions`` is not a Sweep, or ``samples`` is not an integer >= 1.
+        ``positions`` is not a Sweep, ``samples`` is not an integer >= 1, or ``monte_carlo_at``
+        names a position the sweep does not have.
 
     Examples
     --------
@@ -351,17 +363,28 @@ def lockup(positions: Sweep, *, samples: int, seed: int | tuple = 0,
     everything = np.union1d(sw.values, extra) if extra.size else np.asarray(sw.values, dtype=float)
     if sw.values[-1] < sw.values[0]:
         everything = everything[::-1]
+    picks = [int(k) for k in monte_carlo_at]
+    if any(not 0 <= k < len(sw) for k in picks):
+        raise ArgumentError(f"monte_carlo_at: positions are indices into the sweep's {len(sw)} positions, "
+                            f"got {picks}")
     refs = _references(sw, everything)
     X = sample(model, samples, seed)
     kind = np.zeros(samples, dtype=np.int8)
     n = len(everything)
     failures = np.zeros(n, dtype=np.int64)
+    # the Monte Carlo at the picked positions from the same solves: the grid position of each
+    runs = GridRuns([sw.solution(k) for k in picks], samples, seed, ellipse_outputs=ellipse_outputs)
+    where = {}
+    for j, k in enumerate(picks):
+        where.setdefault(int(np.flatnonzero(everything == sw.values[k])[0]), []).append(j)
     for cols, k, res in solve_grid(c, refs, X, progress):
         fresh = (kind[cols] == OK) & (res.status != OK)
         kind[cols] = np.where(fresh, res.status, kind[cols])
         failures[k] += int(np.count_nonzero(res.status != OK))
+        for j in where.get(k, ()):
+            runs.add(j, X[:, cols], res)
     base = Lockup(sw.input, samples, seed, 0, 0.0, (0.0, 1.0), {}, None, None, None, None, None, None,
-                  everything, int(everything.size - len(sw)))
+                  everything, int(everything.size - len(sw)), runs=tuple(runs.runs()))
     base = _first_order(base, sw, shape, slack)
     return _summary(base, kind, failures, everything)
 

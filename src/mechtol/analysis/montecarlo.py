@@ -367,8 +367,10 @@ def monte_carlo_along(sweep: Sweep, positions: Sequence[int] | None = None, *, s
     """Monte Carlo at several positions of a sweep (all of them by default), in the same batched calls.
 
     The samples of every position are stacked into the same compiled calls, each column solved
-    about its own position; position j (the j-th of ``positions``) is seeded (seed, j), so its
-    numbers are those of ``monte_carlo(sweep.solution(k), seed=(seed, j))``. On Dask
+    about its own position. Every position solves the same samples (common random numbers: the
+    same builds through the cycle, as they are made), so position k's numbers are those of
+    ``monte_carlo(sweep.solution(k), seed=seed)``, and those a grid solve of
+    ``sample(model, samples, seed)`` gives there (:class:`GridRuns`). On Dask
     (``backend="dask"``) the positions are distributed as well as the blocks. ``progress`` is
     called as ``progress(done, total, failed)`` over all positions' samples.
     """
@@ -376,7 +378,7 @@ def monte_carlo_along(sweep: Sweep, positions: Sequence[int] | None = None, *, s
     check_design(sampling)
     positions = range(len(sweep)) if positions is None else [int(k) for k in positions]
     refs = [sweep.solution(k) for k in positions]
-    return _run(refs, [(seed, j) for j in range(len(refs))], samples, levels, ellipse_outputs, keep_samples, retry,
+    return _run(refs, [seed] * len(refs), samples, levels, ellipse_outputs, keep_samples, retry,
                 progress, backend, scheduler, sampling)
 
 
@@ -384,18 +386,27 @@ def monte_carlo_along(sweep: Sweep, positions: Sequence[int] | None = None, *, s
 STACK = 8
 
 
+def drawn_rows(c) -> np.ndarray:
+    """The rows of a parameter set that Monte Carlo draws (the varied parameters, the blocks' columns):
+    the only ones that differ from a reference's nominal design."""
+    return np.concatenate([c.varied, *[list(b.columns) for b in c.blocks]]).astype(int)
+
+
 def solve_grid(c, refs, X, progress=None):
     """Every column of ``X`` at every one of ``refs`` (References of one compiled model ``c``), in blocks
     of BLOCK samples by STACK positions: yields (cols, k, BatchResult) with cols the slice of X's columns
-    and k the position; ``progress(done, total, failed)`` after each stack (solves so far, all, failed)."""
+    and k the position; ``progress(done, total, failed)`` after each stack (solves so far, all, failed).
+    ``X`` is drawn about the references' design (:func:`sample`): each column is solved as
+    :func:`monte_carlo` solves it, to the same bits."""
     samples, n = X.shape[1], len(refs)
     done, total, failed = 0, samples * n, 0
+    drawn = drawn_rows(c)
     for b in range(0, samples, BLOCK):
         cols = slice(b, min(b + BLOCK, samples))
         for g in range(0, n, STACK):
             checkpoint()
             ks = range(g, min(g + STACK, n))
-            for k, res in zip(ks, solve_stacked(c, [(refs[k], X[:, cols]) for k in ks])):
+            for k, res in zip(ks, solve_stacked(c, [(refs[k], X[:, cols]) for k in ks], drawn=drawn)):
                 yield cols, k, res
                 done += res.status.size
                 failed += int(np.count_nonzero(res.status != OK))
@@ -442,6 +453,38 @@ def _run(refs, seeds, samples, levels, ellipse_outputs, keep_samples, retry, pro
             for ref, plan, st, seed in zip(refs, plans, stats, seeds)]
 
 
+class GridRuns:
+    """Monte Carlo at some positions of a grid solve, from the grid's own solved samples.
+
+    A pass of :func:`solve_grid` over ``sample(model, samples, seed)`` (a lock-up or a cycle's
+    reliability) solves every sample at every position; handing it the results at the positions of
+    ``solutions`` (:meth:`add`, block by block in order) gives there the numbers of
+    ``monte_carlo_along(sweep, positions, samples=samples, seed=seed)`` without solving again.
+    """
+
+    def __init__(self, solutions: Sequence[Solution], samples: int, seed, *, levels: Sequence[float] = (3.0,),
+                 ellipse_outputs: Sequence[str] | None = None):
+        _check_samples(samples)
+        self.solutions = list(solutions)
+        self.samples, self.seed = samples, seed
+        model = self.solutions[0].model if self.solutions else None
+        self.names = model.default_outputs(ellipse_outputs) if model is not None else []
+        self.idx = [model.compiled.index("outputs", n) for n in self.names] if model is not None else []
+        self.plans = [_plan(ref, self.idx, levels, True, False) for ref in self.solutions]
+        self.stats = [[] for _ in self.solutions]
+
+    def add(self, j: int, X: np.ndarray, result) -> None:
+        """The next block's ``result`` (a BatchResult) of its columns ``X`` at the j-th position."""
+        self.stats[j].append(_block(self.solutions[j], self.plans[j], result, X))
+
+    def runs(self) -> list[MonteCarlo]:
+        """The Monte Carlo at each position, once every block has been added."""
+        if any(sum(st.n + sum(st.failed.values()) for st in stats) != self.samples for stats in self.stats):
+            raise ArgumentError("GridRuns: not every block of every position was added")
+        return [_summary(ref, plan, st, self.samples, self.seed, self.names, self.idx, len(self.solutions) > 1)
+                for ref, plan, st in zip(self.solutions, self.plans, self.stats)]
+
+
 @dataclass(frozen=True)
 class _Context:
     """What every batch of a run needs, sent once to each worker: the positions' solutions,
@@ -458,7 +501,7 @@ def _solve_items(context: _Context, items) -> list:
     c = model.compiled
     u = [_normals_block(model, seq, n, context.plans[0].design) for _, _, seq, n in items]
     X = [_parameters(model, uj, n) for uj, (*_, n) in zip(u, items)]
-    drawn = np.concatenate([c.varied, *[list(b.columns) for b in c.blocks]]).astype(int)
+    drawn = drawn_rows(c)
     results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)], drawn=drawn,
                             retry=context.plans[0].retry)
     return [_block(context.refs[j], context.plans[j], r, Xj, uj)

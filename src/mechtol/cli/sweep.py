@@ -51,8 +51,8 @@ def add_parser(sub):
                    help="band a scalar output instead (a speed, an acceleration: its n-sigma error)")
     p.add_argument("--sigma", type=float, default=3.0, metavar="N", help="sigma level (default 3)")
     p.add_argument("--samples", type=positive_int, metavar="N",
-                   help="Monte Carlo samples per checked position, and the common samples of the lock-up share "
-                        "at every position (neither without it)")
+                   help="Monte Carlo samples: the same N builds solved at every position (common samples), "
+                        "for the lock-up share and the check at the checked positions (neither without it)")
     p.add_argument("--check-positions", type=positive_int, default=10, metavar="K",
                    help="how many evenly spread positions Monte Carlo checks (default 10)")
     p.add_argument("--seed", type=seed, default=0, metavar="S", help="Monte Carlo seed (default 0)")
@@ -95,12 +95,22 @@ def run(args) -> int:
     check = locked = None
     if args.samples:
         picks = np.linspace(0, len(band.values) - 1, min(args.check_positions, len(band.values)))
-        budget(args, band.sweep.solution(0), args.samples * (len(np.unique(picks.round())) + len(band.values)))
-        check = check_band(band, picks.round().astype(int), samples=args.samples, seed=args.seed,
-                           backend=args.backend, scheduler=args.scheduler, progress=progress_bar(args),
-                           sampling=args.sampling)
-        locked = lockup(band.sweep, samples=args.samples, seed=args.seed,
-                        progress=progress_bar(args, "Monte Carlo over the cycle (lock-up)"))
+        picks = picks.round().astype(int)
+        # the lock-up solves every sample at every position; with random samples solved here, the
+        # check's positions are among them (the same samples, seed): one pass gives both
+        one_pass = args.backend == "local" and args.sampling == "random"
+        budget(args, band.sweep.solution(0),
+               args.samples * ((0 if one_pass else len(np.unique(picks))) + len(band.values)))
+        if one_pass:
+            locked = lockup(band.sweep, samples=args.samples, seed=args.seed, monte_carlo_at=picks,
+                            ellipse_outputs=band.outputs,
+                            progress=progress_bar(args, "Monte Carlo over the cycle (check and lock-up)"))
+            check = check_band(band, picks, samples=args.samples, seed=args.seed, runs=locked.runs)
+        else:
+            check = check_band(band, picks, samples=args.samples, seed=args.seed, backend=args.backend,
+                               scheduler=args.scheduler, progress=progress_bar(args), sampling=args.sampling)
+            locked = lockup(band.sweep, samples=args.samples, seed=args.seed,
+                            progress=progress_bar(args, "Monte Carlo over the cycle (lock-up)"))
     cycles = {}
     for name, eps in limits:
         if args.samples:

@@ -247,7 +247,7 @@ def band(values, error, *, title: str, input_label: str, unit: str = "", n: floa
     if check is not None:
         cv, ce, cs, samples = check
         ax.errorbar(cv, ce, yerr=2 * np.asarray(cs), fmt="o", color="tab:red", ms=5, capsize=3,
-                    label=f"Monte Carlo ({samples:,} samples per position, ±2 standard errors)")
+                    label=f"Monte Carlo (the same {samples:,} samples at each position, ±2 standard errors)")
     ax.set_xlabel(input_label)
     label = quantity if quantity == "maximum normal error" else f"{n:g}σ {quantity}"
     ax.set_ylabel(f"{label}{f' ({unit})' if unit else ''}")

@@ -53,7 +53,7 @@ def band_text(model, record) -> str:
         ch = record["mc_check"]
         rows = [[fmt(v), fmt(record["max_normal_error"][record["values"].index(v)], 5), fmt(m, 5), fmt(s, 2)]
                 for v, m, s in zip(ch["values"], ch["max_normal_error"], ch["standard_error"])]
-        lines += ["", f"Monte Carlo check ({ch['samples']} samples per position)",
+        lines += ["", f"Monte Carlo check (the same {ch['samples']} samples at every position)",
                   table([record["input"], "DLM", "Monte Carlo", "std error"], rows)]
     return "\n".join(lines)
 

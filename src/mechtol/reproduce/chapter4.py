@@ -441,8 +441,8 @@ tangent of the coupler path, from (4.26)-(4.27) with the path tangent dP/dθ6 of
 linearisation (it equals 3 √(uᵀVu) for the unit normal u, which the tests check). Over the
 cycle it runs from {r['range'][0]:.4f} to {r['range'][1]:.4f} cm. The thesis' figure survives
 without its numbers, so there is nothing to set these beside; instead the band is checked by Monte
-Carlo through the nonlinear equations at {len(ch['input_deg'])} positions ({ch['samples']:,} samples
-each): 3 × the standard deviation of the deviation along the path normal.
+Carlo through the nonlinear equations at {len(ch['input_deg'])} positions (the same {ch['samples']:,} samples
+at each): 3 × the standard deviation of the deviation along the path normal.
 
 | θ6 (deg) | DLM (cm) | Monte Carlo (cm, ± standard error) |
 |---|---|---|
