@@ -122,6 +122,14 @@ def test_retry_off_reports_the_first_pass_kinds(fig41):
     assert on.counts()["ok"] - off.counts()["ok"] >= recovered
 
 
+def test_the_95_percent_quantile_written_out_is_scipy_s():
+    from scipy import special
+
+    from mechtol.model.distributions import Z_95, normal_quantile
+    assert Z_95 == float(special.ndtri(0.975)) and normal_quantile(0.975) == Z_95
+    assert normal_quantile(0.9) == float(special.ndtri(0.9))
+
+
 def test_wilson_interval():
     from mechtol.model.distributions import wilson
     f, lo, hi = wilson(98876, 100_000)
@@ -158,6 +166,25 @@ def test_an_output_whose_spread_is_below_its_float_resolution():
     assert mc.solved == 2000 and mc.histograms["x"][1].sum() == 2000
 
 
+def _chi_square_cdf_50_digits(n: float, dof: int) -> float:
+    """P(chi-square(dof) <= n^2) for 1 or 2 dof to 50 digits: erf(n / sqrt 2) by its Taylor series,
+    1 - exp(-n^2 / 2) by Decimal's exp."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 60
+        if dof == 2:
+            return float(1 - (-Decimal(n) * Decimal(n) / 2).exp())
+        x = Decimal(n) / Decimal(2).sqrt()
+        total, term, k = Decimal(0), x, 0
+        while abs(term) > Decimal(10) ** -58 * max(total, x):
+            total += term / (2 * k + 1)
+            k += 1
+            term = -term * x * x / k
+        pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494")
+        return float(total * 2 / pi.sqrt())
+
+
 def test_the_light_formulas_are_scipy_stats_own():
     # distributions and ellipse compute with scipy.special what scipy.stats computes (its import
     # costs every command half a second): the same numbers, to the bit or to round-off
@@ -169,8 +196,18 @@ def test_the_light_formulas_are_scipy_stats_own():
     for k, n in ((0, 10), (3, 10), (10, 10), (98876, 100_000), (1, 7), (499, 1000)):
         ci = stats.binomtest(k, n).proportion_ci(0.95, method="wilson")
         assert wilson(k, n)[1:] == (ci.low, ci.high)
-    for n, dof in ((3.0, 2), (4.5, 2), (6.0, 2), (2.0, 3), (1.0, 1)):
+    for n, dof in ((2.0, 3), (5.0, 4)):
         assert contour_yield(n, dof) == stats.chi2.cdf(n * n, dof)
+    # one and two degrees of freedom in closed form (erf, expm1: no scipy.special to import): within an ulp
+    # of the exact value (50-digit series, below), where scipy's chi-square is up to 37 ulps from it at
+    # 1 dof; the same bits as scipy's at the default 3 sigma
+    for n in np.linspace(0.05, 8.0, 200):
+        for dof in (1, 2):
+            exact = _chi_square_cdf_50_digits(float(n), dof)
+            assert abs(contour_yield(n, dof) - exact) <= np.spacing(exact), (n, dof)
+            assert contour_yield(n, dof) == pytest.approx(stats.chi2.cdf(n * n, dof), rel=1e-14)
+    for dof in (1, 2):
+        assert contour_yield(3.0, dof) == stats.chi2.cdf(9.0, dof)
     for p in (0.5, 0.98889, 0.999999):
         assert sigma_level_of_probability(p) == np.sqrt(stats.chi2.ppf(p, 2))
     for tol, s in ((3.0, 1.0), (1.0, 1.0), (0.3, 0.2), (10.0, 1.0)):

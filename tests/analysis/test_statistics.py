@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 import mechtol
-from mechtol.analysis.capability import indices, johnson_fit
+from mechtol.analysis.capability import QUANTILES, indices, johnson_fit
 from mechtol.analysis.precision import intervals, needed_for_fraction, needed_for_mean, needed_for_std
 
 
@@ -94,6 +94,13 @@ def test_samples_needed():
     assert needed_for_std(0.01, 1.8) == math.ceil(z * z * 0.8 / (4 * 1e-4))
     assert needed_for_fraction(0.1, 1e-3) == math.ceil(z * z * 0.999 / (1e-3 * 0.01))
     assert needed_for_fraction(0.1, 0.0) is None
+
+
+def test_the_percentile_method_s_quantiles_are_phi_of_minus_and_plus_three():
+    from scipy import special
+
+    # written out in the module (importing scipy.special costs every command 0.3 s): scipy's, to the bit
+    assert QUANTILES == (float(special.ndtr(-3.0)), 0.5, float(special.ndtr(3.0)))
 
 
 def test_capability_indices_by_hand():

@@ -59,7 +59,6 @@ from typing import ClassVar
 
 import casadi
 import numpy as np
-from scipy import special
 
 from .. import solver_options
 from ..errors import AllocationError, ArgumentError, SolveError
@@ -695,6 +694,7 @@ def _deviations(m, rows, k: int, samples: int, seed) -> tuple[np.ndarray, dict]:
 
 def _target(spec) -> float:
     """The yield a statistical spec promises: P(|Z| <= n) of a normal variable."""
+    from scipy import special
     return float(2 * special.ndtr(spec.sigma_level) - 1)
 
 

@@ -32,15 +32,16 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import special
 
 from ..tables import summarized
 from .precision import kurtosis_se, skewness_se
 
 __all__ = ["Capability", "indices", "capability", "johnson_fit", "QUANTILES"]
 
-#: the quantiles of the percentile method: 0.135 %, 50 %, 99.865 % (-+3 sigma of a normal)
-QUANTILES = (float(special.ndtr(-3.0)), 0.5, float(special.ndtr(3.0)))
+#: the quantiles of the percentile method: 0.135 %, 50 %, 99.865 % (-+3 sigma of a normal): scipy.special's
+#: ndtr(-3) and ndtr(3), written out so that importing this module does not import scipy.special (0.3 s of
+#: every command's start); tests/analysis/test_capability.py checks them against it, to the bit
+QUANTILES = (0.0013498980316300933, 0.5, 0.9986501019683699)
 
 
 def _cpk(mean, sd, lsl, usl):
@@ -166,6 +167,7 @@ _WEIGHTS = _WEIGHTS / _WEIGHTS.sum()
 def _johnson_moments(family: str, a: float, b: float) -> tuple[float, float, float, float]:
     """Mean, variance, skewness and kurtosis of scipy's standard Johnson SU or SB (a = gamma,
     b = delta): X = sinh((Z - a)/b), or X = 1/(1 + exp(-(Z - a)/b)), Z standard normal."""
+    from scipy import special
     t = (_NODES - a) / b
     x = np.sinh(t) if family == "johnson_su" else special.expit(t)
     m = _WEIGHTS @ x

@@ -61,7 +61,6 @@ from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
-from scipy import special
 
 from ..errors import ArgumentError, MechtolError, checkpoint
 from ..model.declarations import _ANGLE_UNITS
@@ -476,8 +475,11 @@ def process(positions: Sweep | Model, name: str | None = None, *, limit: float |
                    "central differences along the fine grid" if along_grid else "exact (in the graph)")
 
 
-def outside(mean, sigma, lower, upper, ndtr=special.ndtr):
-    """First-order P(x outside [lower, upper]) for x normal(mean, sigma)."""
+def outside(mean, sigma, lower, upper, ndtr=None):
+    """First-order P(x outside [lower, upper]) for x normal(mean, sigma); ``ndtr`` Phi (scipy.special's)."""
+    if ndtr is None:
+        from scipy import special
+        ndtr = special.ndtr
     with np.errstate(divide="ignore", invalid="ignore"):
         p = ndtr((lower - mean) / sigma) + ndtr((mean - upper) / sigma)
     return np.where(sigma > 0, p, ((mean < lower) | (mean > upper)).astype(float))
@@ -487,7 +489,7 @@ def _phi(x, exp=np.exp):
     return exp(-0.5 * x * x) / math.sqrt(2 * math.pi)
 
 
-def _excess(mu, sc, exp=np.exp, ndtr=special.ndtr):
+def _excess(mu, sc, exp, ndtr):
     """E[max(Y, 0)] for Y normal(mu, sc): sc phi(mu/sc) + mu Phi(mu/sc), sc > 0."""
     return sc * _phi(mu / sc, exp) + mu * ndtr(mu / sc)
 
@@ -498,11 +500,15 @@ def levels_of(lower: float, upper: float) -> tuple:
 
 
 def crossing_rate(process_: Process | None, var=None, dvar=None, cov=None, *, mean=None, dmean=None, levels=None,
-                  sqrt=np.sqrt, exp=np.exp, ndtr=special.ndtr, fmax=np.maximum):
+                  sqrt=np.sqrt, exp=np.exp, ndtr=None, fmax=np.maximum):
     """Rice's rate of entries into the failure region, nu+(upper) + nu-(lower), at each position
     (per declared unit of the input), for the first-order Gaussian process: x normal(mean, var), x'
     given x = u normal(dmean + cov/var (u - mean), dvar - cov^2/var). What is not given is the
-    process'. The operations may be CasADi's (the allocation's NLP), and the arguments its expressions."""
+    process'. The operations may be CasADi's (the allocation's NLP), and the arguments its expressions;
+    ``ndtr`` Phi (default scipy.special's)."""
+    if ndtr is None:
+        from scipy import special
+        ndtr = special.ndtr
     if var is None:
         var, dvar, cov = process_.moments
     mean = process_.mean if mean is None else mean
@@ -526,6 +532,7 @@ def _integral(rate, values):
 def _first_order(proc: Process, directions: int, seed) -> tuple[float, float]:
     """P(x leaves [lower, upper] somewhere on the fine grid) of the linear model, by directional
     simulation in the standard normal space of the varying parameters; (p, its standard error)."""
+    from scipy import special
     if np.any((proc.mean < proc.lower) | (proc.mean > proc.upper)):
         return 1.0, 0.0                        # the nominal itself is outside: every sample is a reject
     w, V = np.linalg.eigh(proc.covariance)

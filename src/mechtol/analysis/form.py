@@ -54,7 +54,6 @@ from dataclasses import dataclass, field
 
 import casadi
 import numpy as np
-from scipy import special
 
 from .. import solver_options
 from ..errors import ArgumentError, MechtolError, SolveError
@@ -306,6 +305,7 @@ def _geometry(gradient, hessian, u, sign):
 
 def breitung(beta: float, curvatures) -> float | None:
     """Phi(-beta) prod (1 + beta kappa_i)^(-1/2); None unless every 1 + beta kappa_i > 0."""
+    from scipy import special
     k = np.asarray(curvatures, dtype=float)
     if np.any(1 + beta * k <= 0):
         return None
@@ -314,6 +314,7 @@ def breitung(beta: float, curvatures) -> float | None:
 
 def hohenbichler(beta: float, curvatures) -> float | None:
     """Phi(-beta) prod (1 + rho kappa_i)^(-1/2), rho = phi(beta)/Phi(-beta); None unless 1 + rho kappa_i > 0."""
+    from scipy import special
     k = np.asarray(curvatures, dtype=float)
     rho = math.exp(-0.5 * beta * beta) / math.sqrt(2 * math.pi) / special.ndtr(-beta)
     if np.any(1 + rho * k <= 0):
@@ -323,6 +324,7 @@ def hohenbichler(beta: float, curvatures) -> float | None:
 
 def tvedt(beta: float, curvatures) -> float | None:
     """Tvedt's three-term formula; None unless every 1 + (beta + 1) kappa_i > 0."""
+    from scipy import special
     k = np.asarray(curvatures, dtype=float)
     if np.any(1 + (beta + 1) * k <= 0) or np.any(1 + beta * k <= 0):
         return None
@@ -339,6 +341,7 @@ def tvedt(beta: float, curvatures) -> float | None:
 
 def _orthant2(a: float, b: float, rho: float) -> float:
     """P(Z1 > a, Z2 > b) for standard normals of correlation rho (one quadrature, to ~1e-12 relative)."""
+    from scipy import special
     if rho > 1 - 1e-12:
         return float(special.ndtr(-max(a, b)))
     if rho < -1 + 1e-12:
@@ -369,6 +372,7 @@ def _orthant3(betas, R) -> float | None:
 
 def _orthant(betas, R) -> float:
     """P(Z_i > beta_i for all i), Z ~ N(0, R)."""
+    from scipy import special
     m = len(betas)
     if m == 1:
         return float(special.ndtr(-betas[0]))
@@ -407,6 +411,7 @@ def union_probability(betas: Sequence[float], R: np.ndarray) -> float:
 def series_probability(points, which: str = "form") -> float | None:
     """The union probability of design points: FORM's betas (``which="form"``), or Tvedt's equivalent
     betas -Phi^-1(P_Tvedt) (``"sorm"``; None where Tvedt's formula does not apply at some point)."""
+    from scipy import special
     if not points:
         return 0.0
     alphas = np.array([p.alpha for p in points])
@@ -622,6 +627,7 @@ def design_points(solution: Solution, output: str, limit: float, *, side: str | 
 
 
 def _point(output, limit, side, alpha, beta, curvatures, u, X, names, c, status) -> MostProbablePoint:
+    from scipy import special
     note = None
     if beta <= 0:
         formulas = (None, None, None)

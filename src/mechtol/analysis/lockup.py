@@ -57,7 +57,6 @@ from dataclasses import dataclass, field, replace
 
 import casadi
 import numpy as np
-from scipy import special
 
 from ..errors import ArgumentError
 from ..model.distributions import wilson
@@ -452,6 +451,7 @@ def _references(sw: Sweep, values: np.ndarray) -> list:
 def _first_order(r: Lockup, sw: Sweep, shape: Closures, slack) -> Lockup:
     """``r`` with the first-order estimate: the smallest closure slack over the sweep, linearised where the
     nominal's is smallest (the vertex of its parabola between grid positions), and P(slack < 0)."""
+    from scipy import special
     if shape.function is None:
         note = shape.reason or "every closure is linear: none can fail to close"
         return replace(r, first_order=None if shape.reason else 0.0, notes=(f"first order: {note}",))

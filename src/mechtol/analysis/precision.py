@@ -34,13 +34,13 @@ from __future__ import annotations
 
 import math
 
-from scipy import special
+from ..model.distributions import normal_quantile
 
 __all__ = ["intervals", "needed_for_mean", "needed_for_std", "needed_for_fraction", "skewness_se", "kurtosis_se"]
 
 
 def _z(confidence: float) -> float:
-    return float(special.ndtri(0.5 + confidence / 2))
+    return normal_quantile(0.5 + confidence / 2)
 
 
 def skewness_se(n: int) -> float:

@@ -33,7 +33,6 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import special
 
 from ..errors import ArgumentError, MechtolError, SolveError
 from ..model import clearances
@@ -55,6 +54,7 @@ __all__ = ["interference", "Exceedance", "probability_below", "ImportanceSample"
 
 def interference(load_mean: float, load_sigma: float, strength_mean: float, strength_sigma: float) -> float:
     """P(load > strength) for independent normal load and strength."""
+    from scipy import special
     spread = math.hypot(load_sigma, strength_sigma)
     if spread == 0:
         return float(load_mean > strength_mean)
@@ -435,6 +435,7 @@ LABELS = {"first_order": "the first-order model", "second_order": "the second-or
 
 
 def _normal_rejects(mean, sd, lsl, usl) -> float:
+    from scipy import special
     p = 0.0
     if lsl is not None:
         p += float(special.ndtr((lsl - mean) / sd)) if sd > 0 else float(mean < lsl)

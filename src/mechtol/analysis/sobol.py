@@ -39,7 +39,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special
 
 from ..errors import ArgumentError, MechtolError
 from ..model.distributions import to_parameters
@@ -156,6 +155,7 @@ def sobol(solution: Solution | Model, *, samples: int = 4096, seed: int = 0, out
     MechtolError
         Correlated parameters, nothing toleranced, or too few rows assembled.
     """
+    from scipy import special
     from scipy import stats          # half a second of import, only when indices are asked for
 
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 8 \

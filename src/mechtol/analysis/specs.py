@@ -16,7 +16,6 @@ from dataclasses import dataclass, replace
 
 import casadi
 import numpy as np
-from scipy import special
 
 from ..errors import AllocationError
 from ..solver.assembly import solve, sweep
@@ -97,7 +96,13 @@ class _Cycle:
         return p0 + ops["sum"](weights * rate)
 
 
-_NUMPY = {"dot": lambda A, x: A @ x, "sqrt": np.sqrt, "exp": np.exp, "ndtr": special.ndtr, "fmax": np.maximum,
+def _ndtr(x):
+    """Phi(x), numpy's side (scipy.special, imported at the first call)."""
+    from scipy import special
+    return special.ndtr(x)
+
+
+_NUMPY = {"dot": lambda A, x: A @ x, "sqrt": np.sqrt, "exp": np.exp, "ndtr": _ndtr, "fmax": np.maximum,
           "sum": np.sum}
 
 

@@ -39,7 +39,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special
 
 from ..errors import ArgumentError, MechtolError
 from ..tables import summarized
@@ -54,6 +53,7 @@ THETA0_MAX = math.pi / 2 - 1e-12
 
 def _shape(theta0: float) -> tuple[float, float, float]:
     """(alpha, delta/L, a/L) for the tip angle theta0 (radians, 0 < theta0 < pi/2)."""
+    from scipy import special
     m = (1.0 + math.sin(theta0)) / 2.0
     phi1 = math.asin(min(1.0, 1.0 / math.sqrt(2.0 * m)))
     alpha = special.ellipk(m) - special.ellipkinc(phi1, m)

@@ -55,7 +55,6 @@ from dataclasses import dataclass
 
 import casadi
 import numpy as np
-from scipy import special
 
 from ..errors import MechtolError, ProblemError, located
 from .expression import parse
@@ -214,6 +213,7 @@ def draw(blocks_: tuple[Block, ...], X: np.ndarray, u: np.ndarray) -> None:
     """Fill the blocks' rows of X (n_parameters x N, the declared rows drawn) from standard normals
     u (2 per block, 2 n_blocks x N): the direction 2 pi Phi(u_1), the radius c, or c sqrt(Phi(u_2))
     uniform in the disc; a normal block is sigma (u_1, u_2)."""
+    from scipy import special
     for k, b in enumerate(blocks_):
         u1, u2 = u[2 * k], u[2 * k + 1]
         ix, iy = b.columns

@@ -39,7 +39,6 @@ from typing import NamedTuple
 
 import casadi
 import numpy as np
-from scipy import special
 
 from ..errors import ArgumentError, ProblemError, checked_number, did_you_mean, located
 from . import clearances
@@ -167,6 +166,7 @@ def _truncated_moments(a: float) -> tuple[float, float]:
     From the recurrence E[Z^n] = (n - 1) E[Z^(n-2)] - 2 a^(n-1) phi(a) / (2 Phi(a) - 1) of the
     symmetric truncated normal (checked against scipy.stats.truncnorm in the tests).
     """
+    from scipy import special
     mass = 2 * special.ndtr(a) - 1
     edge = 2 * math.exp(-0.5 * a * a) / math.sqrt(2 * math.pi) / mass       # 2 phi(a) / mass
     second = 1 - a * edge
@@ -196,6 +196,7 @@ def to_parameter(distribution: str, mu: float, sigma: float, tol: float, parent:
     z = np.asarray(z, dtype=float)
     if distribution == "normal":
         return mu + sigma * z
+    from scipy import special       # 0.3 s to import: not for a normal parameter
     u = special.ndtr(z)
     if distribution == "uniform":
         return mu + tol * (2.0 * u - 1.0)
@@ -237,6 +238,7 @@ def to_parameter_sx(distribution: str, mu: float, sigma: float, tol: float, pare
         return casadi.if_else(u < 0.5, mu - tol + tol * casadi.sqrt(2.0 * u),
                               mu + tol - tol * casadi.sqrt(2.0 * (1.0 - u)))
     if distribution == "truncated_normal":
+        from scipy import special
         a = tol / parent
         lo, hi = float(special.ndtr(-a)), float(special.ndtr(a))
         return mu + parent * math.sqrt(2.0) * _erfinv_sx(2.0 * (lo + u * (hi - lo)) - 1.0)
@@ -316,6 +318,19 @@ class Estimate(NamedTuple):
         return Estimate(factor * self.estimate, factor * self.low, factor * self.high)
 
 
+#: Phi^-1(0.975), the two-sided 95 % normal quantile: scipy.special.ndtri(0.975) written out (the tests
+#: check it to the bit), so that a 95 % interval needs no scipy.special (0.3 s of every command's start)
+Z_95 = 1.959963984540054
+
+
+def normal_quantile(p: float) -> float:
+    """Phi^-1(p), the standard normal quantile (scipy.special.ndtri; :data:`Z_95` at 0.975)."""
+    if p == 0.975:
+        return Z_95
+    from scipy import special
+    return float(special.ndtri(p))
+
+
 def wilson(k: int, n: int, confidence: float = 0.95) -> Estimate:
     """Fraction k/n with its two-sided Wilson score interval (Newcombe, 1998, method 3), an
     :class:`Estimate` (estimate, low, high).
@@ -327,7 +342,7 @@ def wilson(k: int, n: int, confidence: float = 0.95) -> Estimate:
         return Estimate(float("nan"), 0.0, 1.0)
     k, n = int(k), int(n)
     p = k / n
-    z = special.ndtri(0.5 + 0.5 * confidence)
+    z = normal_quantile(0.5 + 0.5 * confidence)
     denom = 2 * (n + z**2)
     center = (2 * n * p + z**2) / denom
     delta = z / denom * math.sqrt(4 * n * p * (1 - p) + z**2)

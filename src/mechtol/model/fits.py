@@ -41,7 +41,6 @@ from dataclasses import asdict, dataclass, replace
 
 import casadi
 import numpy as np
-from scipy import special
 
 from ..solver_options import cache_dir
 from ..errors import ProblemError, checked_number, located
@@ -132,13 +131,20 @@ class Fit:
         return (self.kurtosis + 3.0) * self.std**4
 
 
-_NP = {"exp": np.exp, "log": np.log, "sinh": np.sinh, "upper": lambda z: special.ndtr(-z),
+def _upper(z):
+    """The standard normal's upper tail, 1 - Phi(z)."""
+    from scipy import special
+    return special.ndtr(-z)
+
+
+_NP = {"exp": np.exp, "log": np.log, "sinh": np.sinh, "upper": _upper,
        "power": np.power}
 _SX = {"exp": casadi.exp, "log": casadi.log, "sinh": casadi.sinh,
        "upper": lambda z: 0.5 * (1.0 - casadi.erf(z / math.sqrt(2.0))), "power": lambda a, b: a**b}
 
 
 def _quantile(family, params, z, ops):
+    from scipy import special
     if family == "normal":
         loc, scale = params
         return loc + scale * z

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-from scipy import special
 
 from ..analysis.allocation import allocate
 from ..analysis.cycle import cycle_reliability
@@ -37,6 +36,7 @@ ITERATIONS = 3
 def cycle_study(samples: int = SAMPLES, seed: int = SEED) -> dict:
     """The Fig. 4.1 point's cycle probability every way at 0.05 cm, the first-order answers at other
     limits, the loose pivot's against its closed forms, and an allocation against a cycle spec."""
+    from scipy import special
     fig41 = load_problem("fourbar_fig41.toml")
     cycle = sweep(fig41, "theta6")
     main = cycle_reliability(cycle, "P", limit=LIMIT, samples=samples, seed=seed)

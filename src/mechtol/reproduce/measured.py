@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import special
 
 from ..analysis.bands import error_band
 from ..analysis.dlm import sensitivity
@@ -63,6 +62,7 @@ def _four_bar(model, samples, seed):
 
 
 def _gauge(model, samples, seed):
+    from scipy import special
     sol = solve(model)
     s = sensitivity(sol)
     i, j, k = (s.output_names.index(o) for o in ("F", "S", "margin"))

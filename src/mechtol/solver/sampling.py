@@ -22,7 +22,6 @@ for, not with the package.
 from __future__ import annotations
 
 import numpy as np
-from scipy import special
 
 from ..errors import ArgumentError
 
@@ -61,6 +60,7 @@ def standard_normals(design: str, seq: np.random.SeedSequence, d: int, n: int) -
     >>> seq = np.random.SeedSequence(1)
     >>> standard_normals("random", seq, 2, 3).shape
     (2, 3)
+    >>> from scipy import special
     >>> u = standard_normals("lhs", seq, 1, 1000)          # one point in every 1/1000 stratum
     >>> bool(np.all(np.diff(np.sort(special.ndtr(u[0])) * 1000 // 1) == 1))
     True
@@ -69,6 +69,7 @@ def standard_normals(design: str, seq: np.random.SeedSequence, d: int, n: int) -
     rng = np.random.default_rng(seq)
     if design == "random":
         return rng.standard_normal((d, n))
+    from scipy import special
     from scipy.stats import qmc       # half a second of import, only when a stratified design is used
 
     engine = qmc.LatinHypercube(d, rng=rng) if design == "lhs" else qmc.Sobol(d, scramble=True, rng=rng)
