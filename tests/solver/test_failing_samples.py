@@ -115,6 +115,15 @@ def test_stacked_positions_are_the_separate_ones(fig41):
     for k in range(4):
         alone = solve_many(cycle.solution(k), X)
         assert np.array_equal(stacked[k].y, alone.y) and np.array_equal(stacked[k].status, alone.status)
+    # the parts' columns already side by side (Monte Carlo draws each block into its columns of the
+    # batch): read in place, the same numbers as the parts copied together
+    side = np.asfortranarray(np.hstack([X] * 4))
+    views = [(ref, side[:, k * 3000:(k + 1) * 3000]) for k, (ref, _) in enumerate(parts)]
+    in_place = solve_stacked(model.compiled, views, stacked=side)
+    for a, b in zip(in_place, stacked):
+        assert np.array_equal(a.y, b.y, equal_nan=True) and np.array_equal(a.status, b.status)
+    with pytest.raises(mechtol.ArgumentError, match="stacked: a column-major float array"):
+        solve_stacked(model.compiled, views, stacked=np.ascontiguousarray(side))
 
 
 def test_monte_carlo_along_a_sweep_is_the_positions_own(fig41):

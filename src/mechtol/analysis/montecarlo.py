@@ -79,11 +79,13 @@ def _normals_block(model, seq, n: int, design: str = "random") -> np.ndarray | N
     return standard_normals(design, seq, c.draws, BLOCK)[:, :n]
 
 
-def _parameters(model, u, n: int) -> np.ndarray:
-    """The parameter sets (n_parameters x n, internal units) of a block's normals u."""
+def _parameters(model, u, n: int, out: np.ndarray | None = None) -> np.ndarray:
+    """The parameter sets (n_parameters x n, internal units) of a block's normals u (into ``out``)."""
     if u is None:
-        return np.repeat(model.compiled.nominal[:, None], n, axis=1)
-    return to_parameters(model, u)
+        X = np.empty((model.compiled.nominal.size, n), order="F") if out is None else out
+        X[:] = model.compiled.nominal[:, None]
+        return X
+    return to_parameters(model, u, out)
 
 
 def _sample_block(model, seq, n: int, design: str = "random") -> np.ndarray:
@@ -500,10 +502,12 @@ def _solve_items(context: _Context, items) -> list:
     model = context.refs[0].model
     c = model.compiled
     u = [_normals_block(model, seq, n, context.plans[0].design) for _, _, seq, n in items]
-    X = [_parameters(model, uj, n) for uj, (*_, n) in zip(u, items)]
-    drawn = drawn_rows(c)
-    results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)], drawn=drawn,
-                            retry=context.plans[0].retry)
+    # every block's parameter sets drawn straight into its columns of the batch: no copy to stack them
+    bounds = np.cumsum([0, *(n for *_, n in items)])
+    stacked = np.empty((c.nominal.size, bounds[-1]), order="F")
+    X = [_parameters(model, uj, n, stacked[:, a:b]) for uj, (*_, n), a, b in zip(u, items, bounds[:-1], bounds[1:])]
+    results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)], drawn=drawn_rows(c),
+                            retry=context.plans[0].retry, stacked=stacked)
     return [_block(context.refs[j], context.plans[j], r, Xj, uj)
             for (j, *_), r, Xj, uj in zip(items, results, X, u)]
 

@@ -245,14 +245,15 @@ def to_parameter_sx(distribution: str, mu: float, sigma: float, tol: float, pare
     raise ArgumentError(f"unknown distribution {distribution!r} (one of: {', '.join(DISTRIBUTIONS)})")
 
 
-def to_parameters(model, u: np.ndarray) -> np.ndarray:
+def to_parameters(model, u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """X (internal units, n_parameters x N) for independent standard normals u (draws x N:
     one per toleranced parameter, then two per block, ``compiled.draws``).
 
     The copula: u is correlated by the Cholesky factor of the parameters' correlation, then
     each toleranced parameter is X = F^-1(Phi(z)); exact parameters stay at their means. Each
     block (a joint clearance, a position zone) is drawn from its two normals
-    (:func:`mechtol.model.clearances.draw`), after the diameters it depends on.
+    (:func:`mechtol.model.clearances.draw`), after the diameters it depends on. ``out``: the
+    (n_parameters x N) array to write X into (a block's columns of a batch's array), else a new one.
     """
     c = model.compiled
     params = list(model.parameters.values())
@@ -261,7 +262,7 @@ def to_parameters(model, u: np.ndarray) -> np.ndarray:
     z = u[:nv]
     if not np.array_equal(c.correlation_factor, np.eye(nv)):
         z = c.correlation_factor @ z
-    X = np.empty((c.nominal.size, u.shape[1]), order="F")      # column-major: what the batch solver reads
+    X = np.empty((c.nominal.size, u.shape[1]), order="F") if out is None else out  # column-major: the solver's
     X[:] = c.nominal[:, None]
     for row, k in enumerate(c.varied):
         p = params[k]

@@ -55,7 +55,7 @@ from pathlib import Path
 import casadi
 import numpy as np
 
-from ..errors import ConvergenceError
+from ..errors import ArgumentError, ConvergenceError
 from ..solver_options import cache_dir
 from ..tables import summarized
 from .kernels import WIDTH, VectorStep, cached_library, compiler
@@ -417,19 +417,23 @@ def solve_many(reference, X: np.ndarray, *legacy, retry: bool = True, tol: float
 
 
 def solve_stacked(c, parts: Sequence[tuple[Reference, np.ndarray]], *, retry: bool = True,
-                  tol: float = RTOL, drawn=None) -> list[BatchResult]:
+                  tol: float = RTOL, drawn=None, stacked: np.ndarray | None = None) -> list[BatchResult]:
     """Solve the columns of several references in the same batched calls: one BatchResult per part.
 
     ``parts`` pairs a :class:`Reference` (a position) with its columns X (n_parameters x N_part);
     ``drawn``: the only rows of X that differ from the references' (Monte Carlo's: ``c.varied`` and the
-    blocks' columns), which the linear prediction then takes alone.
+    blocks' columns), which the linear prediction then takes alone. ``stacked``: the parts' columns
+    side by side in one column-major float array (each part's X a view of its columns), read in place.
     """
     solver = batch_solver(c)
     sizes = [np.shape(X)[1] for _, X in parts]
     N = sum(sizes)
-    single = len(parts) == 1 and isinstance(parts[0][1], np.ndarray) and parts[0][1].dtype == float \
-        and parts[0][1].flags.f_contiguous
-    X = parts[0][1] if single else np.empty((c.X.shape[0], N), order="F")      # one part: read in place
+    if stacked is not None and (stacked.shape != (c.X.shape[0], N) or stacked.dtype != float
+                                or not stacked.flags.f_contiguous):
+        raise ArgumentError(f"stacked: a column-major float array of {c.X.shape[0]} x {N} is needed")
+    single = stacked is not None or (len(parts) == 1 and isinstance(parts[0][1], np.ndarray)
+                                     and parts[0][1].dtype == float and parts[0][1].flags.f_contiguous)
+    X = stacked if stacked is not None else parts[0][1] if single else np.empty((c.X.shape[0], N), order="F")
     U_lin = np.empty((c.U.shape[0], N), order="F")
     bounds = np.cumsum([0, *sizes])
     for (ref, Xp), start, stop in zip(parts, bounds[:-1], bounds[1:]):
