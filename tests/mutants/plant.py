@@ -170,6 +170,34 @@ def flip_pin_forces():
     return 1
 
 
+def shift_grid_runs():
+    """The check the lock-up's grid keeps (GridRuns) filed under the next position: each position's
+    statistics another's, the sweep command's check shifted along the cycle."""
+    from mechtol.analysis import montecarlo
+    original = montecarlo.GridRuns.add
+
+    @functools.wraps(original)
+    def wrong(self, j, X, result):
+        return original(self, (j + 1) % len(self.solutions), X, result)
+
+    montecarlo.GridRuns.add = wrong
+    return 1
+
+
+def chi_square_by_subtraction():
+    """The contour's 2-dof chi-square as 1 - exp(-n^2 / 2): right to the eye, ulps off near 0."""
+    import math
+
+    from mechtol.analysis import ellipse
+    original = ellipse.contour_yield
+
+    @functools.wraps(original)
+    def wrong(n, dof=2):
+        return 1 - math.exp(-0.5 * n * n) if dof == 2 else original(n, dof)
+
+    return _replace_everywhere(original, wrong)
+
+
 #: name -> (what it plants, the tests aimed at it)
 PLANTS = {
     "mirror_imports": (mirror_imports, ["tests/model/test_import_positions.py", "tests/model/test_joints.py",
@@ -184,6 +212,8 @@ PLANTS = {
     "misprint_duration": (misprint_duration, ["tests/test_robustness.py"]),
     "drop_inertia": (drop_inertia, ["tests/model/test_forces.py", "tests/reproduce/test_reproduce_forces.py"]),
     "flip_pin_forces": (flip_pin_forces, ["tests/model/test_forces.py"]),
+    "shift_grid_runs": (shift_grid_runs, ["tests/solver/test_failing_samples.py", "tests/test_matrix.py"]),
+    "chi_square_by_subtraction": (chi_square_by_subtraction, ["tests/analysis/test_montecarlo.py"]),
 }
 
 
