@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..model.distributions import Z_95
 from ..tables import summarized
 from .precision import kurtosis_se, skewness_se
 
@@ -82,7 +83,7 @@ class Capability:
     fitted: dict | None = None
 
 
-def _bissell(cp, cpk, n, z=1.959963984540054):
+def _bissell(cp, cpk, n, z=Z_95):
     """95 % intervals of a sample's Cp (chi-square) and Cpk (Bissell's normal approximation)."""
     out = {}
     if cp is not None:

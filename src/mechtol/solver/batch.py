@@ -431,13 +431,15 @@ def solve_stacked(c, parts: Sequence[tuple[Reference, np.ndarray]], *, retry: bo
     if stacked is not None and (stacked.shape != (c.X.shape[0], N) or stacked.dtype != float
                                 or not stacked.flags.f_contiguous):
         raise ArgumentError(f"stacked: a column-major float array of {c.X.shape[0]} x {N} is needed")
-    single = stacked is not None or (len(parts) == 1 and isinstance(parts[0][1], np.ndarray)
-                                     and parts[0][1].dtype == float and parts[0][1].flags.f_contiguous)
-    X = stacked if stacked is not None else parts[0][1] if single else np.empty((c.X.shape[0], N), order="F")
+    if stacked is None and len(parts) == 1 and isinstance(parts[0][1], np.ndarray) and parts[0][1].dtype == float \
+            and parts[0][1].flags.f_contiguous:
+        stacked = parts[0][1]            # one part: read in place too
+    in_place = stacked is not None
+    X = stacked if in_place else np.empty((c.X.shape[0], N), order="F")
     U_lin = np.empty((c.U.shape[0], N), order="F")
     bounds = np.cumsum([0, *sizes])
     for (ref, Xp), start, stop in zip(parts, bounds[:-1], bounds[1:]):
-        if not single:
+        if not in_place:
             X[:, start:stop] = Xp
         U_lin[:, start:stop] = ref.predict(X[:, start:stop], drawn)
     refs = [ref for ref, _ in parts]
