@@ -198,6 +198,34 @@ def chi_square_by_subtraction():
     return _replace_everywhere(original, wrong)
 
 
+def walk_bracket_at_end():
+    """The compiled walk closing every bracket to BRACKET, the one within NEAR_END of the design too (the
+    numpy walk's rule lost in the C): the design's own assembly decided from too far."""
+    from mechtol.solver import kernels
+    original = kernels._walk_source
+
+    @functools.wraps(original)
+    def wrong(*args):
+        return original(*args).replace("? bracket_end : bracket", "? bracket : bracket")
+
+    kernels._walk_source = wrong
+    return 1
+
+
+def newton_one_pass_more():
+    """The compiled Newton passes taking one pass more than asked (an off-by-one in the block's loop): a
+    continuation trial that should have failed from too far steps on."""
+    from mechtol.solver import kernels
+    original = kernels._newton_source
+
+    @functools.wraps(original)
+    def wrong(*args):
+        return original(*args).replace("pass >= passes", "pass > passes")
+
+    kernels._newton_source = wrong
+    return 1
+
+
 #: name -> (what it plants, the tests aimed at it)
 PLANTS = {
     "mirror_imports": (mirror_imports, ["tests/model/test_import_positions.py", "tests/model/test_joints.py",
@@ -214,6 +242,8 @@ PLANTS = {
     "flip_pin_forces": (flip_pin_forces, ["tests/model/test_forces.py"]),
     "shift_grid_runs": (shift_grid_runs, ["tests/solver/test_failing_samples.py", "tests/test_matrix.py"]),
     "chi_square_by_subtraction": (chi_square_by_subtraction, ["tests/analysis/test_montecarlo.py"]),
+    "walk_bracket_at_end": (walk_bracket_at_end, ["tests/solver/test_failing_samples.py"]),
+    "newton_one_pass_more": (newton_one_pass_more, ["tests/solver/test_failing_samples.py"]),
 }
 
 

@@ -12,7 +12,8 @@ import pytest
 import mechtol
 from mechtol.analysis.montecarlo import monte_carlo_along, sample
 from mechtol.present.records import monte_carlo_record
-from mechtol.solver.batch import BRACKET, NO_ASSEMBLY, Reference, solve_many, solve_stacked
+from mechtol.solver.batch import BRACKET, NO_ASSEMBLY, Reference, batch_solver, solve_many, solve_stacked
+from mechtol.solver.kernels import compiler
 from mechtol.solver.newton import RTOL
 
 
@@ -173,6 +174,71 @@ def test_the_lockup_s_grid_gives_the_check_s_monte_carlo_to_the_bit():
         mechtol.check_band(band, [0, 3, 2], samples=12_000, seed=5, runs=locked.runs)
     with pytest.raises(mechtol.ArgumentError, match="monte_carlo_at"):
         mechtol.lockup(cycle, samples=100, seed=4, monte_carlo_at=[4])
+
+
+def _compiled_walk(c):
+    """The vectorised step of c's batch solver, which must carry the compiled walk (skipped without a compiler)."""
+    if compiler() is None:
+        pytest.skip("no C compiler: the numpy walk is the only one")
+    vector = batch_solver(c)._vector()
+    assert vector is not None and vector.walker is not None
+    return vector
+
+
+def _same(a, b):
+    return (np.array_equal(a.U, b.U, equal_nan=True) and np.array_equal(a.y, b.y, equal_nan=True)
+            and np.array_equal(a.status, b.status) and np.array_equal(a.reached, b.reached, equal_nan=True)
+            and a.retried == b.retried)
+
+
+def test_the_compiled_walk_is_the_numpy_walk_to_the_bit(clutch, monkeypatch):
+    # the failing columns' continuation in C (each column's bisection in a lane of the vector code) does
+    # the numpy walk's arithmetic in the same order, and Newton's passes in C (block by block) numpy's
+    # tests: the same bits, recovered and stuck columns alike (the clutch takes two or more passes in 3 of 4).
+    # The clutch: every column shares its reference (stride 0); the short coupler at two positions, stacked:
+    # q, U_ref, sense one column each; its 230 deg part fails none, its 262 deg part some 17 %
+    cycle = mechtol.sweep(_short_coupler(), "theta2", [230, 262])
+    cases = [(clutch.compiled, [(Reference.of(mechtol.solve(clutch)), sample(clutch, 5000, seed=3))]),
+             (cycle.model.compiled, [(Reference.of(cycle.solution(k)), sample(cycle.model, 3000, seed=6))
+                                     for k in (0, 1)])]
+    compiled = []
+    for c, parts in cases:
+        _compiled_walk(c)
+        compiled.append(solve_stacked(c, parts))
+    assert compiled[0][0].counts()["no_assembly"] > 600 and sum(compiled[0][0].retried.values()) > 100
+    assert compiled[1][0].counts()["ok"] == 3000 and compiled[1][1].counts()["no_assembly"] > 300
+    for (c, parts), got in zip(cases, compiled):
+        vector = _compiled_walk(c)
+        monkeypatch.setattr(vector, "walker", None)       # the numpy walk (Newton's passes still compiled)
+        for a, b in zip(got, solve_stacked(c, parts)):
+            assert _same(a, b)
+        monkeypatch.setattr(vector, "newton", None)       # and Newton's passes by numpy, pass after pass
+        for a, b in zip(got, solve_stacked(c, parts)):
+            assert _same(a, b)
+        monkeypatch.undo()
+
+
+def test_a_columns_walk_is_its_own(clutch):
+    # a column's walk keeps to its lane: walked among others, in another order, alone, on one thread or
+    # two (the columns split in parts), its numbers are the same
+    vector = _compiled_walk(clutch.compiled)
+    ref = Reference.of(mechtol.solve(clutch))
+    X = sample(clutch, 4000, seed=8)
+    whole = solve_stacked(clutch.compiled, [(ref, X)])[0]
+    order = np.random.default_rng(2).permutation(4000)
+    shuffled = solve_stacked(clutch.compiled, [(ref, X[:, order])])[0]
+    assert np.array_equal(shuffled.reached, whole.reached[order], equal_nan=True)
+    assert np.array_equal(shuffled.y, whole.y[:, order], equal_nan=True)
+    stuck = np.flatnonzero(whole.status == NO_ASSEMBLY)[:3]
+    for k in stuck:
+        alone = solve_stacked(clutch.compiled, [(ref, X[:, [k]])])[0]
+        assert alone.reached[0] == whole.reached[k]
+    threads, vector._pool = vector._pool, None                    # one thread: one part
+    try:
+        one = solve_stacked(clutch.compiled, [(ref, X)])[0]
+    finally:
+        vector._pool = threads
+    assert _same(one, whole)
 
 
 def test_monte_carlo_along_on_dask_is_the_local_run(fig41):

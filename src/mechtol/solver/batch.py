@@ -17,7 +17,8 @@ over chunks of columns and evaluated through ``casadi.Function.buffer`` (CasADi'
 2. **The columns that fail** are continued together: every one walks from the
    reference design towards its own along X(s) = X_ref + s (X - X_ref), by
    bisection on s with a secant predictor (the exact tangent at s = 0), each trial
-   one batched call over the columns still walking. A column that reaches s = 1
+   one batched call over the columns still walking (in the compiled code where it can be had: each
+   column's walk in a lane of the vectorised step, :mod:`mechtol.solver.kernels`). A column that reaches s = 1
    is recovered; one whose bracket closes below 1 cannot be assembled on the
    reference's branch with its dimensions (``no_assembly``), and the fraction of
    the way it got is kept (``reached``): the assembly boundary along its path.
@@ -161,9 +162,10 @@ class BatchSolver:
             self._vector_step = built or False
         return self._vector_step or None
 
-    def _vector_call(self, vector, columns, shared, N):
-        """The step over N columns by the vectorised code: padded to whole blocks with a valid column,
-        so that every column goes through the same vector code wherever it sits."""
+    def _vector_call(self, vector, columns, shared, N, passes=None):
+        """The step over N columns by the vectorised code (``passes``: Newton's passes, as
+        :class:`~mechtol.solver.kernels.VectorStep` takes them): padded to whole
+        blocks with a valid column, so that every column goes through the same vector code wherever it sits."""
         n = -(-N // WIDTH) * WIDTH
         ins = []
         for src, one in zip(columns, shared):
@@ -178,7 +180,7 @@ class BatchSolver:
                 b[:, N:] = a[:, :1]
                 ins.append(b)
         outs = [np.empty((self._step.size1_out(k), n), order="F") for k in range(self._step.n_out())]
-        vector(n, ins, outs)
+        vector(n, ins, outs, passes)
         return tuple(o[:, :N] for o in outs)
 
     def _compiled_group(self):
@@ -523,7 +525,15 @@ def _newton(solver, X, q, U0, U_pred, U_ref, scale, sense, tol, passes=NEWTON_PA
     far better once it is close), at most ``passes`` steps in all. Returns (U, y, solved:
     converged, finite and on the branch, jump: converged on another branch).
     """
-    U, y, check = solver(X, q, U0, U_pred, U_ref, scale, sense)
+    columns = [X, q, U0, U_pred, U_ref, scale, sense]
+    vector = solver._vector() if X.shape[1] and compiler() is not None else None
+    if vector is not None and vector.newton is not None:
+        # every pass in the compiled code, block by block (the tests below, the same bits): no gathers
+        U, y, check = solver._vector_call(vector, columns, [np.ndim(a) == 1 for a in columns], X.shape[1],
+                                          (tol, PROGRESS, passes))
+        passes = 1
+    else:
+        U, y, check = solver(*columns)
     todo = np.flatnonzero(~(check[1] <= tol) & (check[1] < PROGRESS * check[0]) & np.isfinite(check[2]))
     for _ in range(passes - 1):
         if not todo.size:
@@ -539,7 +549,25 @@ def _newton(solver, X, q, U0, U_pred, U_ref, scale, sense, tol, passes=NEWTON_PA
     return U, y, converged & ~jump, jump
 
 
-def _continue(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol):
+def _continue(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol, compiled=True):
+    """Continuation of failed columns from the reference design to their own (:func:`_walk`): by the compiled
+    walk where the vectorised step has it (each column's bisection in a lane of the vector code, no
+    per-trial bookkeeping in numpy; the same arithmetic in the same order, so the same bits: tested),
+    else (or ``compiled=False``) by numpy, all columns' trials at once. Returns (U, y, ok, reached)."""
+    vector = solver._vector() if compiled and compiler() is not None else None
+    if vector is None or vector.walker is None:
+        return _walk(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol)
+    n_u, n = U_lin.shape
+    U = np.full((n_u, n), np.nan, order="F")
+    y = np.full((solver._step.size1_out(1), n), np.nan, order="F")
+    reached, ok = np.empty(n), np.zeros(n, dtype=np.int8)
+    params = (tol, PROGRESS, BRACKET, BRACKET_AT_END, NEAR_END, CONTINUATION_PASSES, MAX_TRIALS)
+    vector.walk([_fortran(a) for a in (X, q, X_ref, U_ref, U_lin, scale, sense)], np.array(params, dtype=float),
+                [U, y, reached, ok])
+    return U, y, ok.astype(bool), reached
+
+
+def _walk(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol):
     """Continuation of failed columns from the reference design to their own, all at once.
 
     Along X(s) = X_ref + s (X - X_ref) each column keeps the last assembled point s_ok (with

@@ -12,6 +12,12 @@ compares so that it vectorises with its NaN rule intact; nothing else changes th
 (``-ffp-contract=off``: no fused multiply-adds). libmvec's functions are within a few ULP of libm's,
 so the results agree with the interpreted and the scalar compiled paths to round-off, not bit for bit.
 
+**The walk.** The batch solver's step also comes with the continuation of its failing columns in C
+(``_walk_source``, ``mechtol_walk`` in the same library): each column's bisection from the reference
+design to its own runs in one lane of the same vector code, the lanes refilled from the queue as their
+columns end, with the numpy walk's arithmetic in its order (the same bits as that walk, which stays as
+the fallback: tested), and none of its per-trial gathers and scatters.
+
 The code is built for the CPU's x86-64 instruction-set level, chosen at run time (:func:`isa_level`:
 v4 with AVX-512, v3 with AVX2 and FMA, v2; ``$MECHTOL_ISA`` fixes it), never ``-march=native``.
 
@@ -322,7 +328,186 @@ void {name}(long n, const long* stride, {ins}, {outs}) {{
 {store}  }}
 }}
 """
+    if _walks(step):
+        kernel += _newton_source(body, rows_in, rows_out, local, load, store)
+        kernel += _walk_source(body, rows_in, rows_out)
     return (head.replace("#include <math.h>", "#include <math.h>\n" + simd, 1) + kernel).encode()
+
+
+#: the step ``_walk_source`` drives: the batch solver's (mechtol.solver.batch._step_function)
+WALK_INPUTS = ("X", "q", "U", "U_pred", "U_ref", "scale", "sense")
+WALK_OUTPUTS = ("U_next", "y", "check")
+
+
+def _walks(step: casadi.Function) -> bool:
+    """Whether ``step`` is the batch solver's step, with unknowns to continue (the walk is written for it)."""
+    return (tuple(step.name_in()) == WALK_INPUTS and tuple(step.name_out()) == WALK_OUTPUTS
+            and step.nnz_in(2) > 0 and step.nnz_out(2) == 4)
+
+
+def _newton_source(body: str, rows_in: list, rows_out: list, local: str, load: str, store: str) -> str:
+    """C of the batch solver's Newton passes (mechtol.solver.batch's ``_newton``: the same tests in the same
+    order, so the same bits) over whole blocks: each block of WIDTH columns takes the step, then another
+    from where it got in each lane whose residual is still above the tolerance and fell by PROGRESS at
+    least, up to the passes asked for; a lane that stops keeps its last step's outputs (it goes on
+    computing, unread, while others step). No column leaves its block between passes."""
+    nu = rows_in[2]
+    keep = "".join(f"    double f{k}[{n}][{WIDTH}];\n" for k, n in enumerate(rows_out) if n)
+    final = "".join(f"          for (long r = 0; r < {n}; r++) f{k}[r][j] = o{k}[r][j];\n"
+                    for k, n in enumerate(rows_out) if n)
+    return f"""
+/* the step and Newton's further passes for n columns (n a multiple of {WIDTH}), as mechtol_step's
+   arguments, then params: tol, PROGRESS, the most passes; out: each column's last step */
+void mechtol_newton(long n, const long* stride, {", ".join(f"const double* restrict in{k}" for k in range(7))},
+                    double* restrict out0, double* restrict out1, double* restrict out2, const double* params) {{
+  const double tol = params[0], progress = params[1];
+  const long passes = (long) params[2];
+  for (long b = 0; b < n; b += {WIDTH}) {{
+{local}{keep}    int todo[{WIDTH}];
+{load}    for (long j = 0; j < {WIDTH}; j++) todo[j] = 1;
+    for (long pass = 1; ; pass++) {{
+      #pragma omp simd simdlen({WIDTH})
+      for (long j = 0; j < {WIDTH}; j++) {{
+{body}
+      }}
+      int more = 0;
+      for (long j = 0; j < {WIDTH}; j++) {{
+        if (!todo[j]) continue;
+{final}        todo[j] = !(o2[1][j] <= tol) && o2[1][j] < progress * o2[0][j] && isfinite(o2[2][j]);
+        if (todo[j]) {{
+          more = 1;
+          for (long r = 0; r < {nu}; r++) t2[r][j] = o0[r][j];
+        }}
+      }}
+      if (!more || pass >= passes) break;
+    }}
+{store.replace("= o", "= f")}  }}
+}}
+"""
+
+
+def _walk_source(body: str, rows_in: list, rows_out: list) -> str:
+    """C of the continuation of failing columns (mechtol.solver.batch's ``_continue``, the same arithmetic in
+    the same order: the same bits), driving the step's vector ``body`` directly.
+
+    Each of the WIDTH lanes walks one column from the reference design to its own: every round evaluates
+    the step in all lanes at once; then each lane, by itself, takes another Newton step, or ends its trial
+    (the bisection's bookkeeping: its bracket, the secant prediction of the next trial), or ends its
+    column's walk and takes the next column from the queue. A column stays in its lane from start to end
+    (its state is the lane's), so its numbers depend on nothing else. Idle lanes hold the last inputs of
+    a valid column: they compute, and are not read."""
+    n_p, n_q, n_u, n_h, n_s = (max(rows_in[k], 1) for k in (0, 1, 2, 5, 6))
+    n_y = max(rows_out[1], 1)
+    W = WIDTH
+    ins = ("X", "q", "X_ref", "U_ref", "U_lin", "scale", "sense")
+    args = ", ".join(f"const double* restrict {a}" for a in ins)
+    rows = {"t0": rows_in[0], "t1": rows_in[1], "t5": rows_in[5], "t6": rows_in[6]}
+    # the per-column inputs the walk keeps (q, scale, sense), read when a column enters its lane
+    keep = "".join(f"    for (long r = 0; r < {rows[t]}; r++) {t}[r][j] = {src}[k * stride[{i}] + r];\n"
+                   for t, src, i in (("t1", "q", 1), ("t5", "scale", 5), ("t6", "sense", 6)) if rows[t])
+    copy = "".join(f"        for (long r = 0; r < {n}; r++) {t}[r][j] = {t}[r][0];\n"
+                   for t, n in (("t0", rows_in[0]), ("t1", rows_in[1]), ("t2", rows_in[2]), ("t3", rows_in[2]),
+                                ("t4", rows_in[2]), ("t5", rows_in[5]), ("t6", rows_in[6])) if n)
+    nu, npar, ny = rows_in[2], rows_in[0], rows_out[1]
+    # a column entering lane j (k: its index): its inputs kept for the walk, its start at s = 0
+    enter = f"""{keep}        for (long r = 0; r < {npar}; r++) dX[r][j] = X[k * stride[0] + r] - X_ref[k * stride[2] + r];
+        for (long r = 0; r < {nu}; r++) {{
+          tangent[r][j] = U_lin[k * stride[4] + r] - U_ref[k * stride[3] + r];
+          U_ok[r][j] = U_prev[r][j] = U_ref[k * stride[3] + r];
+        }}
+        s_ok[j] = s_prev[j] = 0.0; s_bad[j] = 1.0; reach[j] = NAN; trials[j] = 0;
+"""
+    # lane j's next trial: its t, the prediction there (tangent, then secant), the design there
+    trial = f"""        {{
+          double so = s_ok[j], sb = s_bad[j], rc = reach[j];
+          int cl = (sb - so) <= ((sb >= 1.0 && 1.0 - so < near_end) ? bracket_end : bracket);
+          double tt = cl ? sb : 0.5 * (so + sb);
+          if (isfinite(rc)) {{ tt = 0.5 * (so + (rc < sb ? rc : sb)); cl = 0; }}
+          t[j] = tt; closed[j] = cl; pass[j] = 0;
+          for (long r = 0; r < {nu}; r++) {{
+            double slope = so > 0 ? (U_ok[r][j] - U_prev[r][j]) / (so - s_prev[j]) : tangent[r][j];
+            double up = U_ok[r][j] + slope * (tt - so);
+            t2[r][j] = up; t3[r][j] = up; t4[r][j] = U_ok[r][j];
+          }}
+          long c = col[j];
+          for (long r = 0; r < {npar}; r++) t0[r][j] = X_ref[c * stride[2] + r] + tt * dX[r][j];
+        }}
+"""
+    return f"""
+/* the continuation of the failing columns of mechtol.solver.batch (its _continue: the same arithmetic,
+   in the same order); stride[] of X, q, X_ref, U_ref, U_lin, scale, sense (0: shared); params: tol,
+   PROGRESS, BRACKET, BRACKET_AT_END, NEAR_END, CONTINUATION_PASSES, MAX_TRIALS. Writes U_out and y_out
+   where a column arrived (left as they are elsewhere), reached (NaN where it arrived) and ok; returns
+   the number of vector rounds */
+long mechtol_walk(long n, const long* stride, {args}, const double* params,
+                  double* restrict U_out, double* restrict y_out, double* restrict reached,
+                  signed char* restrict ok) {{
+  const double tol = params[0], progress = params[1], bracket = params[2], bracket_end = params[3],
+               near_end = params[4];
+  const long passes = (long) params[5], max_trials = (long) params[6];
+  double t0[{n_p}][{W}], t1[{n_q}][{W}], t2[{n_u}][{W}], t3[{n_u}][{W}], t4[{n_u}][{W}], t5[{n_h}][{W}],
+         t6[{n_s}][{W}];
+  double o0[{n_u}][{W}], o1[{n_y}][{W}], o2[4][{W}];
+  double dX[{n_p}][{W}], tangent[{n_u}][{W}], U_ok[{n_u}][{W}], U_prev[{n_u}][{W}];
+  double s_ok[{W}], s_prev[{W}], s_bad[{W}], reach[{W}], t[{W}];
+  long col[{W}], trials[{W}], pass[{W}];
+  int closed[{W}];
+  long next = 0, live = 0, rounds = 0;
+  if (n <= 0) return 0;
+  for (long j = 0; j < {W}; j++) {{
+    long k = next < n ? next++ : -1;
+    col[j] = k;
+    if (k < 0) continue;
+    live++;
+{enter}{trial}  }}
+  for (long j = 0; j < {W}; j++) if (col[j] < 0) {{    /* a lane never used: lane 0's inputs, to compute on numbers */
+{copy}  }}
+  while (live > 0) {{
+    #pragma omp simd simdlen({W})
+    for (long j = 0; j < {W}; j++) {{
+{body}
+    }}
+    rounds++;
+    for (long j = 0; j < {W}; j++) {{
+      if (col[j] < 0) continue;
+      double res0 = o2[0][j], res1 = o2[1][j], total = o2[2][j];
+      pass[j]++;
+      if (!(res1 <= tol) && res1 < progress * res0 && isfinite(total) && pass[j] < passes) {{
+        for (long r = 0; r < {nu}; r++) t2[r][j] = o0[r][j];      /* another Newton step */
+        continue;
+      }}
+      int converged = res1 <= tol && isfinite(total);
+      int jump = converged && o2[3][j] > 0.5, good = converged && !jump, done = 0, arrived = 0;
+      if (good) {{
+        s_prev[j] = s_ok[j]; s_ok[j] = t[j]; reach[j] = NAN;
+        for (long r = 0; r < {nu}; r++) {{ U_prev[r][j] = U_ok[r][j]; U_ok[r][j] = o0[r][j]; }}
+        if (t[j] >= 1.0) arrived = done = 1;
+        else if (closed[j]) s_bad[j] = 1.0;   /* that failure came from too far: towards the design again */
+      }} else if (jump) {{
+        reach[j] = t[j];                      /* solvable at t, but predicted onto another branch */
+      }} else {{
+        if (closed[j]) done = 1;              /* failed from close by: the walk ends here */
+        else s_bad[j] = t[j];
+        reach[j] = NAN;
+      }}
+      trials[j]++;
+      if (!done && trials[j] < max_trials) {{
+{trial}        continue;
+      }}
+      long k = col[j];
+      ok[k] = (signed char) arrived;
+      reached[k] = arrived ? NAN : s_ok[j];
+      if (arrived) {{
+        for (long r = 0; r < {nu}; r++) U_out[k * {nu} + r] = o0[r][j];
+        for (long r = 0; r < {ny}; r++) y_out[k * {ny} + r] = o1[r][j];
+      }}
+      if (next >= n) {{ col[j] = -1; live--; continue; }}   /* idle: its last inputs stay, valid numbers */
+      k = col[j] = next++;
+{enter}{trial}    }}
+  }}
+  return rounds;
+}}
+"""
 
 
 class VectorStep:
@@ -330,8 +515,11 @@ class VectorStep:
     columns of column-major arrays in blocks of :data:`WIDTH`, split across ``threads`` (ctypes
     releases the GIL). Made by :meth:`build`."""
 
-    def __init__(self, function, n_in: int, n_out: int, threads: int):
+    def __init__(self, function, n_in: int, n_out: int, threads: int, walker=None, newton=None):
         self.function = function
+        #: the continuation's driver (``_walk_source``) and Newton's passes over whole blocks
+        #: (``_newton_source``), where the step is the batch solver's; else None
+        self.walker, self.newton = walker, newton
         self.n_in, self.n_out = n_in, n_out
         self.threads = threads
         self._pool = concurrent.futures.ThreadPoolExecutor(threads) if threads > 1 else None
@@ -349,23 +537,33 @@ class VectorStep:
         if library is None:
             return None
         try:
-            fn = ctypes.CDLL(str(library)).mechtol_step
-        except OSError as err:
+            lib = ctypes.CDLL(str(library))
+            fn = lib.mechtol_step
+            newton, walker = (lib.mechtol_newton, lib.mechtol_walk) if _walks(step) else (None, None)
+        except (OSError, AttributeError) as err:
             logger.debug("loading %s failed: %s", library, err)
             return None
         fn.restype = None
         fn.argtypes = [ctypes.c_long, ctypes.c_void_p] + [ctypes.c_void_p] * (step.n_in() + step.n_out())
-        return cls(fn, step.n_in(), step.n_out(), threads)
+        if walker is not None:
+            newton.restype = None
+            newton.argtypes = [*fn.argtypes, ctypes.c_void_p]
+            walker.restype = ctypes.c_long
+            walker.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 13
+        return cls(fn, step.n_in(), step.n_out(), threads, walker, newton)
 
-    def __call__(self, n: int, inputs: list[np.ndarray], outputs: list[np.ndarray]) -> None:
+    def __call__(self, n: int, inputs: list[np.ndarray], outputs: list[np.ndarray], passes=None) -> None:
         """Evaluate n columns (a multiple of WIDTH); ``inputs`` column-major (rows x n) or shared vectors,
-        ``outputs`` column-major (rows x n), written in place."""
+        ``outputs`` column-major (rows x n), written in place. ``passes``: (tol, PROGRESS, the most
+        passes): Newton's passes in each block (:attr:`newton`), not one step."""
         strides = np.array([a.shape[0] if a.ndim == 2 else 0 for a in inputs], dtype=np.int64)
+        extra = () if passes is None else (np.array(passes, dtype=float),)
+        function = self.function if passes is None else self.newton
 
         def part(start, stop):
             args = [a.ctypes.data + (start * a.shape[0] * 8 if a.ndim == 2 else 0) for a in inputs]
             args += [a.ctypes.data + start * a.shape[0] * 8 for a in outputs]
-            self.function(stop - start, strides.ctypes.data, *args)
+            function(stop - start, strides.ctypes.data, *args, *(e.ctypes.data for e in extra))
         if self._pool is None or n < THREADED:
             part(0, n)
             return
@@ -373,3 +571,25 @@ class VectorStep:
         futures = [self._pool.submit(part, a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
         for f in futures:
             f.result()
+
+    def walk(self, inputs: list[np.ndarray], params: np.ndarray, outputs: list[np.ndarray]) -> int:
+        """The continuation of n columns by the compiled walk (``_walk_source``): ``inputs`` X, q, X_ref,
+        U_ref, U_lin, scale, sense (column-major rows x n, or shared vectors), ``params`` its seven constants,
+        ``outputs`` U (n_u x n), y (n_y x n), reached (n) and ok (n, int8), written in place. The columns are
+        split across the threads in contiguous parts (a column's walk is its own: the split changes nothing).
+        Returns the vector rounds taken."""
+        n = outputs[2].shape[0]
+        strides = np.array([a.shape[0] if a.ndim == 2 else 0 for a in inputs], dtype=np.int64)
+        params = np.ascontiguousarray(params, dtype=float)
+
+        def part(start, stop):
+            args = [a.ctypes.data + (start * a.shape[0] * 8 if a.ndim == 2 else 0) for a in inputs]
+            outs = [outputs[0].ctypes.data + start * outputs[0].shape[0] * 8,
+                    outputs[1].ctypes.data + start * outputs[1].shape[0] * 8,
+                    outputs[2].ctypes.data + start * 8, outputs[3].ctypes.data + start]
+            return self.walker(stop - start, strides.ctypes.data, *args, params.ctypes.data, *outs)
+        if self._pool is None or n < 2 * WIDTH * self.threads:
+            return part(0, n)
+        cuts = [round(n * k / self.threads) for k in range(self.threads + 1)]
+        futures = [self._pool.submit(part, a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+        return sum(f.result() for f in futures)
