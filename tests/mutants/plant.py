@@ -226,6 +226,14 @@ def newton_one_pass_more():
     return 1
 
 
+def histogram_without_correction():
+    """The compiled histogram trusting the offset's index (numpy's step back where a value lies below its
+    bin's edge lost): a value an ulp under an edge counted in the bin above."""
+    from mechtol.solver import kernels
+    kernels.HISTOGRAM_SOURCE = kernels.HISTOGRAM_SOURCE.replace(b"if (a < edges[k]) k--;", b"")
+    return 1
+
+
 #: name -> (what it plants, the tests aimed at it)
 PLANTS = {
     "mirror_imports": (mirror_imports, ["tests/model/test_import_positions.py", "tests/model/test_joints.py",
@@ -243,6 +251,7 @@ PLANTS = {
     "shift_grid_runs": (shift_grid_runs, ["tests/solver/test_failing_samples.py", "tests/test_matrix.py"]),
     "chi_square_by_subtraction": (chi_square_by_subtraction, ["tests/analysis/test_montecarlo.py"]),
     "walk_bracket_at_end": (walk_bracket_at_end, ["tests/solver/test_failing_samples.py"]),
+    "histogram_without_correction": (histogram_without_correction, ["tests/solver/test_kernels.py"]),
     "newton_one_pass_more": (newton_one_pass_more, ["tests/solver/test_failing_samples.py"]),
 }
 

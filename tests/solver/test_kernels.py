@@ -79,9 +79,11 @@ def test_another_models_library_under_this_ones_name_is_rebuilt_not_loaded(probl
     a, b = tmp_path / "a", tmp_path / "b"
     first, _ = _run(problems / "fourbar_fig41.toml", a)
     _run(problems / "slider_crank.toml", b)
-    ours = {p.name.split("_")[0]: p for p in a.glob("*.so")}
-    theirs = {p.name.split("_")[0]: p for p in b.glob("*.so")}
+    # the model's own libraries (the histogram's is every model's: the slider-crank's is the four-bar's)
+    ours = {p.name.split("_")[0]: p for p in a.glob("*.so") if not p.name.startswith("mechtol_histogram")}
+    theirs = {p.name.split("_")[0]: p for p in b.glob("*.so") if not p.name.startswith("mechtol_histogram")}
     assert set(ours) == set(theirs) and ours
+    assert [p.name for p in a.glob("mechtol_histogram*.so")] == [p.name for p in b.glob("mechtol_histogram*.so")]
     for kind, lib in ours.items():                   # the slider-crank's libraries under the four-bar's names
         lib.write_bytes(theirs[kind].read_bytes())
         lib.with_suffix(".sha256").write_text(theirs[kind].with_suffix(".sha256").read_text())
@@ -155,3 +157,21 @@ def test_a_compile_cut_short_leaves_nothing_running_that_writes(tmp_path):
     assert time.monotonic() - start < 5
     time.sleep(1.0)                                   # well past the child's write
     assert not late.exists()
+
+
+def test_the_compiled_histogram_counts_as_numpy_does():
+    # the Monte Carlo's histograms (kernels.histogram) against numpy's over the same uniform bins: the same
+    # counts, values exactly on an edge, an ulp either side of every edge, outside, NaN and inf included
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        centre, sigma = rng.normal(), 10 ** rng.uniform(-9, 2)
+        edges = np.linspace(centre - 6 * sigma, centre + 6 * sigma, 121)
+        values = centre + sigma * rng.uniform(0.5, 3) * rng.standard_normal(9000)
+        near = np.concatenate([edges, np.nextafter(edges, -np.inf), np.nextafter(edges, np.inf)])
+        values[:near.size] = near
+        values[near.size:near.size + 3] = [np.nan, np.inf, -np.inf]
+        got = kernels.histogram(values[rng.permutation(values.size)], edges)
+        expected = np.histogram(values, bins=120, range=(edges[0], edges[-1]))[0]
+        assert np.array_equal(got, expected), trial

@@ -40,6 +40,7 @@ from ..model.model import Model
 from ..solver import dask_backend
 from ..solver.assembly import Solution, Sweep, solution_of
 from ..solver.batch import OK, Reference, solve_stacked
+from ..solver.kernels import compiler, histogram
 from ..solver.sampling import check_design, seed_sequence, standard_normals
 from ..tables import html_table, summarized
 from .dlm import sensitivity
@@ -581,6 +582,9 @@ def _histogram(values, edges) -> np.ndarray:
     counts as searching the edges, faster), unless the range is too narrow for finite bins (an
     output whose first-order sigma is round-off), where the edges are searched."""
     if np.all(np.diff(edges) > 0):
+        counts = histogram(values, edges) if compiler() is not None else None
+        if counts is not None:
+            return counts
         return np.histogram(values, bins=len(edges) - 1, range=(edges[0], edges[-1]))[0]
     return np.histogram(values, bins=edges)[0]
 

@@ -56,7 +56,7 @@ import numpy as np
 from ..solver_options import cache_dir
 
 __all__ = ["WIDTH", "isa_level", "compiler", "compiler_version", "cached_library", "vector_source", "VectorStep",
-           "MATH"]
+           "MATH", "histogram"]
 
 logger = logging.getLogger(__name__)
 
@@ -593,3 +593,57 @@ class VectorStep:
         cuts = [round(n * k / self.threads) for k in range(self.threads + 1)]
         futures = [self._pool.submit(part, a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
         return sum(f.result() for f in futures)
+
+
+#: numpy's histogram over uniform bins (numpy.lib._histograms_impl, numpy 1.x and 2.x: the index from
+#: the value's offset, then moved by one where the edges say otherwise), one pass over the values in C
+HISTOGRAM_SOURCE = b"""
+void mechtol_histogram(long n, const double* restrict v, long bins, const double* restrict edges,
+                       long* restrict counts) {
+  const double first = edges[0], last = edges[bins], denom = last - first, scale = (double) bins;
+  double f[256];
+  for (long b = 0; b < n; b += 256) {
+    long m = n - b < 256 ? n - b : 256;
+    for (long i = 0; i < m; i++) f[i] = ((v[b + i] - first) / denom) * scale;    /* vectorised */
+    for (long i = 0; i < m; i++) {
+      double a = v[b + i];
+      if (!(a >= first && a <= last)) continue;           /* outside the range, or NaN: not counted */
+      long k = (long) f[i];
+      if (k == bins) k--;
+      if (a < edges[k]) k--;
+      if (a >= edges[k + 1] && k != bins - 1) k++;
+      counts[k]++;
+    }
+  }
+}
+"""
+_HISTOGRAM: list = []
+
+
+def histogram(values: np.ndarray, edges: np.ndarray) -> np.ndarray | None:
+    """The counts of ``np.histogram(values, bins=len(edges) - 1, range=(edges[0], edges[-1]))`` where
+    ``edges`` is ``np.linspace`` of that range (numpy's own edges: the same counts, tested), in one
+    compiled pass; None without a compiler (the caller calls numpy)."""
+    if not _HISTOGRAM:
+        level = isa_level()
+        flags = ("-O3", "-ffp-contract=off", "-fno-trapping-math", "-shared", "-fPIC",
+                 *((f"-march={level}",) if level else ()))
+        library = cached_library("mechtol_histogram", HISTOGRAM_SOURCE, flags, ())
+        fn = None
+        if library is not None:
+            try:
+                fn = ctypes.CDLL(str(library)).mechtol_histogram
+                fn.restype = None
+                fn.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p]
+            except (OSError, AttributeError) as err:
+                logger.debug("loading %s failed: %s", library, err)
+                fn = None
+        _HISTOGRAM.append(fn)
+    fn = _HISTOGRAM[0]
+    if fn is None:
+        return None
+    v = np.ascontiguousarray(values, dtype=float)
+    e = np.ascontiguousarray(edges, dtype=float)
+    counts = np.zeros(e.size - 1, dtype=np.int64)
+    fn(v.size, v.ctypes.data, e.size - 1, e.ctypes.data, counts.ctypes.data)
+    return counts
