@@ -27,6 +27,7 @@ Examples
 
 from __future__ import annotations
 
+import concurrent.futures
 import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -434,14 +435,20 @@ def _run(refs, seeds, samples, levels, ellipse_outputs, keep_samples, retry, pro
     total = samples * len(refs)
     if backend == "local":
         parts, done, failed = [], 0, 0
-        for batch in batches:
-            checkpoint()                  # a Ctrl-C swallowed on its way stops the run between batches
-            part = _solve_items(context, batch)
-            parts.append(part)
-            done += sum(n for *_, n in batch)
-            failed += sum(n for *_, n in batch) - sum(st.n for st in part)
-            if progress is not None:
-                progress(done, total, failed)
+        # the next batch is drawn on a thread of its own while this one is solved and summarised (numpy's
+        # generator and ufuncs release the GIL): each block's draw is its own seed's, whenever it is made
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            ahead = pool.submit(_draw_items, context, batches[0]) if batches else None
+            for k, batch in enumerate(batches):
+                checkpoint()              # a Ctrl-C swallowed on its way stops the run between batches
+                drawn = ahead.result()
+                ahead = pool.submit(_draw_items, context, batches[k + 1]) if k + 1 < len(batches) else None
+                part = _solve_items(context, batch, drawn)
+                parts.append(part)
+                done += sum(n for *_, n in batch)
+                failed += sum(n for *_, n in batch) - sum(st.n for st in part)
+                if progress is not None:
+                    progress(done, total, failed)
     elif backend == "dask":
         parts = dask_backend.map_tasks(_solve_items, context, batches, scheduler=scheduler, progress=progress,
                                        total=total, size=lambda batch: sum(n for *_, n in batch),
@@ -498,15 +505,22 @@ class _Context:
     plans: list
 
 
-def _solve_items(context: _Context, items) -> list:
-    """Sample, solve (stacked in one batch) and summarise work items (position, block, seed, n)."""
+def _draw_items(context: _Context, items) -> tuple:
+    """The normals u of work items (position, block, seed, n), their parameter sets X and the batch's array
+    that holds those side by side (each block drawn straight into its columns: no copy to stack them)."""
     model = context.refs[0].model
-    c = model.compiled
     u = [_normals_block(model, seq, n, context.plans[0].design) for _, _, seq, n in items]
-    # every block's parameter sets drawn straight into its columns of the batch: no copy to stack them
     bounds = np.cumsum([0, *(n for *_, n in items)])
-    stacked = np.empty((c.nominal.size, bounds[-1]), order="F")
+    stacked = np.empty((model.compiled.nominal.size, bounds[-1]), order="F")
     X = [_parameters(model, uj, n, stacked[:, a:b]) for uj, (*_, n), a, b in zip(u, items, bounds[:-1], bounds[1:])]
+    return u, X, stacked
+
+
+def _solve_items(context: _Context, items, drawn=None) -> list:
+    """Sample (``drawn``: :func:`_draw_items` made already), solve (stacked in one batch) and summarise work
+    items (position, block, seed, n)."""
+    c = context.refs[0].model.compiled
+    u, X, stacked = _draw_items(context, items) if drawn is None else drawn
     results = solve_stacked(c, [(context.references[j], Xj) for (j, *_), Xj in zip(items, X)], drawn=drawn_rows(c),
                             retry=context.plans[0].retry, stacked=stacked)
     return [_block(context.refs[j], context.plans[j], r, Xj, uj)

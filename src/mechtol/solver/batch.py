@@ -549,12 +549,12 @@ def _newton(solver, X, q, U0, U_pred, U_ref, scale, sense, tol, passes=NEWTON_PA
     return U, y, converged & ~jump, jump
 
 
-def _continue(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol, compiled=True):
+def _continue(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol):
     """Continuation of failed columns from the reference design to their own (:func:`_walk`): by the compiled
     walk where the vectorised step has it (each column's bisection in a lane of the vector code, no
     per-trial bookkeeping in numpy; the same arithmetic in the same order, so the same bits: tested),
-    else (or ``compiled=False``) by numpy, all columns' trials at once. Returns (U, y, ok, reached)."""
-    vector = solver._vector() if compiled and compiler() is not None else None
+    else by numpy, all columns' trials at once. Returns (U, y, ok, reached)."""
+    vector = solver._vector() if compiler() is not None else None
     if vector is None or vector.walker is None:
         return _walk(solver, X, q, X_ref, U_ref, U_lin, scale, sense, tol)
     n_u, n = U_lin.shape
