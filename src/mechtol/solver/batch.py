@@ -520,7 +520,8 @@ def _wrapped(c, d):
 def _newton(solver, X, q, U0, U_pred, U_ref, scale, sense, tol, passes=NEWTON_PASSES):
     """Newton steps for every column from U0 until its scaled residual is below ``tol``.
 
-    A column takes another step (a batched pass over those that need one) while its last
+    A column takes another step (a batched pass over those that need one; in the compiled code,
+    block by block, where the vectorised step has it) while its last
     step cut its residual by :data:`PROGRESS` at least (Newton's quadratic convergence does
     far better once it is close), at most ``passes`` steps in all. Returns (U, y, solved:
     converged, finite and on the branch, jump: converged on another branch).
@@ -528,7 +529,8 @@ def _newton(solver, X, q, U0, U_pred, U_ref, scale, sense, tol, passes=NEWTON_PA
     columns = [X, q, U0, U_pred, U_ref, scale, sense]
     vector = solver._vector() if X.shape[1] and compiler() is not None else None
     if vector is not None and vector.newton is not None:
-        # every pass in the compiled code, block by block (the tests below, the same bits): no gathers
+        # every pass in the compiled code, block by block: the loop below's tests in C, the same bits,
+        # without its gathers and scatters of the columns still short of the tolerance
         U, y, check = solver._vector_call(vector, columns, [np.ndim(a) == 1 for a in columns], X.shape[1],
                                           (tol, PROGRESS, passes))
         passes = 1
