@@ -198,32 +198,29 @@ def chi_square_by_subtraction():
     return _replace_everywhere(original, wrong)
 
 
-def walk_bracket_at_end():
-    """The compiled walk closing every bracket to BRACKET, the one within NEAR_END of the design too (the
-    numpy walk's rule lost in the C): the design's own assembly decided from too far."""
+def _source_replaced(generator: str, old: str, new: str) -> int:
+    """The C that kernels' ``generator`` writes, with ``old`` written as ``new`` (a planted bug in it)."""
     from mechtol.solver import kernels
-    original = kernels._walk_source
+    original = getattr(kernels, generator)
 
     @functools.wraps(original)
     def wrong(*args):
-        return original(*args).replace("? bracket_end : bracket", "? bracket : bracket")
+        return original(*args).replace(old, new)
 
-    kernels._walk_source = wrong
+    setattr(kernels, generator, wrong)
     return 1
+
+
+def walk_bracket_at_end():
+    """The compiled walk closing every bracket to BRACKET, the one within NEAR_END of the design too (the
+    numpy walk's rule lost in the C): the design's own assembly decided from too far."""
+    return _source_replaced("_walk_source", "? bracket_end : bracket", "? bracket : bracket")
 
 
 def newton_one_pass_more():
     """The compiled Newton passes taking one pass more than asked (an off-by-one in the block's loop): a
     continuation trial that should have failed from too far steps on."""
-    from mechtol.solver import kernels
-    original = kernels._newton_source
-
-    @functools.wraps(original)
-    def wrong(*args):
-        return original(*args).replace("pass >= passes", "pass > passes")
-
-    kernels._newton_source = wrong
-    return 1
+    return _source_replaced("_newton_source", "pass >= passes", "pass > passes")
 
 
 def histogram_without_correction():

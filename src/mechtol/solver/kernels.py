@@ -561,16 +561,9 @@ class VectorStep:
         function = self.function if passes is None else self.newton
 
         def part(start, stop):
-            args = [a.ctypes.data + (start * a.shape[0] * 8 if a.ndim == 2 else 0) for a in inputs]
-            args += [a.ctypes.data + start * a.shape[0] * 8 for a in outputs]
+            args = [_column(a, start) for a in inputs] + [_column(a, start, every=True) for a in outputs]
             function(stop - start, strides.ctypes.data, *args, *(e.ctypes.data for e in extra))
-        if self._pool is None or n < THREADED:
-            part(0, n)
-            return
-        cuts = [WIDTH * round(n / WIDTH * k / self.threads) for k in range(self.threads + 1)]
-        futures = [self._pool.submit(part, a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
-        for f in futures:
-            f.result()
+        self._in_parts(part, n, WIDTH, THREADED)
 
     def walk(self, inputs: list[np.ndarray], params: np.ndarray, outputs: list[np.ndarray]) -> int:
         """The continuation of n columns by the compiled walk (``_walk_source``): ``inputs`` X, q, X_ref,
@@ -583,16 +576,27 @@ class VectorStep:
         params = np.ascontiguousarray(params, dtype=float)
 
         def part(start, stop):
-            args = [a.ctypes.data + (start * a.shape[0] * 8 if a.ndim == 2 else 0) for a in inputs]
-            outs = [outputs[0].ctypes.data + start * outputs[0].shape[0] * 8,
-                    outputs[1].ctypes.data + start * outputs[1].shape[0] * 8,
-                    outputs[2].ctypes.data + start * 8, outputs[3].ctypes.data + start]
-            return self.walker(stop - start, strides.ctypes.data, *args, params.ctypes.data, *outs)
-        if self._pool is None or n < 2 * WIDTH * self.threads:
-            return part(0, n)
-        cuts = [round(n * k / self.threads) for k in range(self.threads + 1)]
+            args = [_column(a, start) for a in inputs] + [params.ctypes.data]
+            args += [_column(a, start, every=True) for a in outputs]
+            return self.walker(stop - start, strides.ctypes.data, *args)
+        return sum(self._in_parts(part, n, 1, 2 * WIDTH * self.threads))
+
+    def _in_parts(self, part, n: int, unit: int, least: int) -> list:
+        """``part(start, stop)`` over the columns [0, n): in one call on one thread, or below ``least``
+        columns; else in contiguous parts of whole ``unit`` columns, one per thread. The parts' results."""
+        if self._pool is None or n < least:
+            return [part(0, n)]
+        cuts = [unit * round(n / unit * k / self.threads) for k in range(self.threads + 1)]
         futures = [self._pool.submit(part, a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
-        return sum(f.result() for f in futures)
+        return [f.result() for f in futures]
+
+
+def _column(a: np.ndarray, start: int, every: bool = False) -> int:
+    """The address of column ``start`` of a column-major array (rows x n, or n: one number a column), or
+    of a shared vector itself (1-d, not ``every``: the same for every column)."""
+    if a.ndim == 2:
+        return a.ctypes.data + start * a.shape[0] * a.itemsize
+    return a.ctypes.data + (start * a.itemsize if every else 0)
 
 
 #: numpy's histogram over uniform bins (numpy.lib._histograms_impl, numpy 1.x and 2.x: the index from
